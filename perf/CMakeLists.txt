@@ -28,3 +28,13 @@ endif()
 # perf/render_bench: ms per frame and Mrays/s per ray kind, built-in and shared scenes (JSON).
 spmmrt_perf_tool(render_bench render_bench.cpp)
 target_link_libraries(render_bench PRIVATE spmmrt_render)
+
+# perf/hoist_bench: SPMM light-independent work hoisted out of the light loop vs not, 1..16
+# point lights, plus the Lambertian twin to isolate the SPMM part (docs/perf/HOIST-AND-SLOTS.md).
+spmmrt_perf_tool(hoist_bench hoist_bench.cpp)
+target_link_libraries(hoist_bench PRIVATE spmmrt_render spmmrt_bench spmmrt_report)
+
+# perf/slots_bench: slot weights by grid search vs hemicube tables on the device, error against
+# a host double oracle, table memory, and the end-to-end frame time (docs/perf/HOIST-AND-SLOTS.md).
+spmmrt_perf_tool(slots_bench slots_bench.cpp)
+target_link_libraries(slots_bench PRIVATE spmmrt_render spmmrt_spmm spmmrt_bench OpenCL::OpenCL)

@@ -62,6 +62,7 @@ struct DevicePolicy {
   size_t local_size = 64;          // 1-D work-group size for the shading/trace kernels
   std::string bvh_layout = "bvh2"; // the traversal layout
   size_t max_pixels_per_launch = 0;  // one enqueue covers at most this many pixels (watchdogs)
+  std::string pipeline = "mega";   // what --pipeline auto picks: "mega" or "wavefront"
 };
 DevicePolicy policy_for(const DeviceInfo&);
 

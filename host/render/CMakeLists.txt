@@ -2,6 +2,7 @@ add_library(spmmrt_render STATIC
   variant.cpp
   device_scene.cpp
   renderer.cpp
+  wavefront.cpp
   reference.cpp
   spmm_binding.cpp
   scene_options.cpp

@@ -10,19 +10,9 @@
 
 #include "bvh/bvh.h"
 #include "render/device_scene.h"
+#include "render/launch_util.h"
 
 namespace spmmrt {
-
-namespace {
-
-double now_ms() {
-  using namespace std::chrono;
-  return duration<double, std::milli>(steady_clock::now().time_since_epoch()).count();
-}
-
-size_t round_up(size_t n, size_t m) { return (n + m - 1) / m * m; }
-
-}  // namespace
 
 Renderer::Renderer(clx::Context& ctx, Scene scene, RenderSettings settings, std::vector<spmm::Material> spmms)
     : ctx_(ctx), scene_(std::move(scene)), settings_(settings), spmms_(std::move(spmms)) {
@@ -69,6 +59,10 @@ Renderer::Renderer(clx::Context& ctx, Scene scene, RenderSettings settings, std:
         for (const spmm::BasisFunction& f : c.dictionary) variant_.brdf_models |= 1u << unsigned(f.model);
   }
   runtime_npca_ = uint32_t(std::max(variant_.npca, 0));
+  const std::string pipe = settings_.pipeline == "auto" ? ctx_.policy().pipeline : settings_.pipeline;
+  if (pipe != "mega" && pipe != "wavefront")
+    throw InputError("--pipeline '" + settings_.pipeline + "' is not one of mega, wavefront, auto");
+  wavefront_ = pipe == "wavefront";
   // Every feature compiled in (N_PCA bound 8); the frame's runtime values still select what is
   // evaluated, so the image equals the specialised variant's.
   if (settings_.all_features) variant_ = all_features_variant(variant_);
@@ -89,6 +83,7 @@ void Renderer::build_program() {
   k_render_ = cl::Kernel(program_, "render_frame");
   k_resolve_ = cl::Kernel(program_, "resolve");
   k_clear_ = cl::Kernel(program_, "clear_planes");
+  if (wavefront_) wf_build_program();
 }
 
 spmm::PackOptions Renderer::spmm_pack_options() const {
@@ -206,6 +201,7 @@ void Renderer::build_device_scene() {
   comp_ = ctx_.alloc("accum_comp", plane_bytes);
   raycounts_ = ctx_.alloc("raycounts", size_t(num_pixels_) * sizeof(uint32_t));
   out_ = ctx_.alloc("resolved", size_t(num_pixels_) * sizeof(float4));
+  if (wavefront_) wf_alloc();
 }
 
 void Renderer::upload_camera() {
@@ -244,8 +240,7 @@ glm::vec3 Renderer::light_emission(size_t light) const {
 
 void Renderer::set_ambient(glm::vec3 rgb) { settings_.ambient = rgb; }
 
-void Renderer::render_frame(bool count_rays) {
-  double t0 = now_ms();
+DevFrame Renderer::frame_params() const {
   DevFrame fr{};
   fr.frame = frame_;
   fr.seed = settings_.seed;
@@ -258,6 +253,16 @@ void Renderer::render_frame(bool count_rays) {
   fr.ao_radius = ao_radius_;
   fr.scene_scale = scene_scale_;
   fr.npca = runtime_npca_;
+  return fr;
+}
+
+void Renderer::render_frame(bool count_rays) {
+  if (wavefront_) {
+    wf_render_frame(count_rays);
+    return;
+  }
+  double t0 = now_ms();
+  DevFrame fr = frame_params();
 
   int a = 0;
   k_render_.setArg(a++, buf_["bvh_nodes"]);
@@ -370,6 +375,7 @@ std::string stats_json(Renderer& r, double wall_seconds) {
               {"bytes_per_triangle", s.bvh_bytes_per_triangle}, {"sah_cost", s.bvh_sah}};
   j["compile"] = {{"ms", s.compile_ms}, {"cached", s.compile_cached}, {"cache", s.compile_cache_kind}};
   j["variant"] = s.variant;
+  j["pipeline"] = r.pipeline_name();
   nlohmann::json stages = nlohmann::json::object();
   for (const auto& st : r.context().stage_times())
     stages[st.name] = {{"launches", st.launches}, {"total_ms", st.total_ms},

@@ -36,6 +36,11 @@ struct RenderSettings {
   int spmm_images = -1;     // SPMM tables as images: -1 = device policy, 0 = buffers, 1 = images
   bool spmm_hemicube = false;  // slot weights from the hemicube table instead of the grid search
   bool all_features = false;   // compile every feature in (benchmark of the specialised variants)
+  bool spmm_hoist = true;      // false: light-independent SPMM work per light (Variant::hoist)
+  // "mega" (one kernel per frame), "wavefront" (kernels/render/wavefront.h: one kernel per
+  // stage, queues in between, exact per-stage device times) or "auto" (the device policy's).
+  std::string pipeline = "auto";
+  int wavefront_tile = 0;      // pixels per wavefront pass; 0 = as many as the queue budget allows
 };
 
 // Statistics of the frames since the last reset or stats reset (statistics JSON fields).
@@ -76,6 +81,8 @@ class Renderer {
   const Scene& scene() const { return scene_; }
   const RenderSettings& settings() const { return settings_; }
   const Variant& variant() const { return variant_; }
+  bool wavefront() const { return wavefront_; }
+  const char* pipeline_name() const { return wavefront_ ? "wavefront" : "mega"; }
   const RenderStats& stats() const { return stats_; }
   Camera camera() const { return camera_; }
   float ao_radius() const { return ao_radius_; }
@@ -96,8 +103,15 @@ class Renderer {
   void build_device_scene();
   void upload_camera();
   void build_program();
+  DevFrame frame_params() const;  // the frame's kernel parameters (DevFrame)
   spmm::PackOptions spmm_pack_options() const;
   void upload_spmm(bool only_changed, std::vector<std::string>* uploaded);
+  // Wavefront pipeline (host/render/wavefront.cpp)
+  void wf_build_program();
+  void wf_alloc();
+  void wf_render_frame(bool count_rays);
+  int wf_set_scene_args(cl::Kernel& k);
+  int wf_set_spmm_tables(cl::Kernel& k, int a);
 
   clx::Context& ctx_;
   Scene scene_;
@@ -120,6 +134,16 @@ class Renderer {
   spmm::PackedSpmm packed_;
   cl::Buffer spmm_desc_buf_;
   std::vector<cl::Memory> spmm_tables_;
+
+  bool wavefront_ = false;
+  struct Wavefront {
+    cl::Program program;
+    std::map<std::string, cl::Kernel> k;
+    std::vector<uint32_t> models;  // basis models with a wf_basis_<id> kernel, in id order
+    cl::Buffer paths[2], hits, shades, queries, spmm_shades, spmm_queries, recs, pairs, terms, counters;
+    uint32_t tile = 0;             // pixels per pass (bounds the queue memory)
+    uint32_t query_cap = 0, maxf = 1, pair_cap = 0;
+  } wf_;
 
   // ---- Dynamic scenes (issue 6; viewer helper's block, kept at the end of the class) -------
   // Geometry and light motion for the interactive viewer. Every call here resets accumulation

@@ -25,6 +25,10 @@ void add_scene_options(CLI::App* cmd, SceneOptions& o) {
       ->check(CLI::IsMember({"auto", "buffers", "images"}))
       ->capture_default_str();
   cmd->add_flag("--hemicube", o.hemicube, "SPMM slot weights from the precomputed hemicube table");
+  cmd->add_option("--pipeline", o.pipeline,
+                  "mega (one kernel per frame), wavefront (one kernel per stage with queues; exact "
+                  "per-stage device times in --stats) or auto (the device policy's choice)")
+      ->check(CLI::IsMember({"mega", "wavefront", "auto"}));
   cmd->add_option("--res", o.res, "resolution WxH")->capture_default_str()->check([](const std::string& v) {
     int w = 0, h = 0;
     try {
@@ -60,6 +64,7 @@ RenderSettings render_settings(const SceneOptions& o) {
   rs.npca = o.npca;
   rs.spmm_images = o.spmm_tables == "auto" ? -1 : o.spmm_tables == "images" ? 1 : 0;
   rs.spmm_hemicube = o.hemicube;
+  rs.pipeline = o.pipeline;
   return rs;
 }
 

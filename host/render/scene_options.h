@@ -22,6 +22,7 @@ struct SceneOptions {
   bool plain_builtin = false;          // built-in scene without its SPMM materials
   std::string spmm_tables = "auto";    // auto / buffers / images
   bool hemicube = false;
+  std::string pipeline = "auto";       // mega / wavefront / auto
   std::string res = "512x512";
   uint32_t seed = 0;
   int camera = -1;

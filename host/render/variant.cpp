@@ -17,6 +17,7 @@ std::vector<std::string> Variant::defines() const {
     d.push_back("-DSPMM_NPCA=" + std::to_string(residual ? npca : 0));
     d.push_back("-DSPMM_USE_IMAGES=" + std::to_string(int(images)));
     d.push_back("-DBRDF_MODEL_MASK=" + std::to_string(brdf_models) + "u");
+    if (!hoist) d.push_back("-DSPMM_HOIST=0");
   }
   return d;
 }
@@ -31,6 +32,7 @@ std::string Variant::key() const {
     char m[8];
     std::snprintf(m, sizeof(m), ".m%02x", unsigned(brdf_models & 0x7f));
     k += m;
+    if (!hoist) k += ".nohoist";
   }
   return k;
 }
@@ -51,6 +53,7 @@ Variant derive_variant(const Scene& scene, const RenderSettings& settings) {
   }
   v.ao = settings.ao;
   v.residual = v.spmm && settings.residual;
+  v.hoist = settings.spmm_hoist;
   return v;
 }
 

@@ -24,6 +24,10 @@ struct Variant {
   bool images = false;    // SPMM tables as OpenCL images
   bool wide_bvh = false;  // 8-wide BVH nodes (CPU policy) instead of BVH2
   uint32_t brdf_models = 0x7f;  // SPMM basis models compiled in (bit k = model id k)
+  // Light-independent SPMM work (texel, cluster/function ids, PCA coefficients, view slots)
+  // computed once per shading point (paper section 5.3). false recomputes it per light, the
+  // paper's original data flow: a measurement switch (perf/hoist_bench), never a default.
+  bool hoist = true;
 
   std::vector<std::string> defines() const;  // "-DHAS_AO=1" ...
   std::string key() const;                   // "pt1.ar1.ao1.mi0.tx0.sp0"

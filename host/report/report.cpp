@@ -19,6 +19,7 @@
 #include "cl/device.h"
 #include "image/metrics.h"
 #include "render/renderer.h"
+#include "render/wavefront_stages.h"
 #include "report/scenes.h"
 
 #ifndef SPMMRT_REPORT_PLOT_SCRIPT
@@ -575,7 +576,27 @@ ReportResult run_report(const ReportOptions& o, std::ostream& log) {
   // (timing each configuration in its own block let them drift by 2x on the build machine).
   std::map<std::string, std::vector<double>> timed_ms;
   std::map<std::string, double> timed_dev;
+  // Table 3's exact per-stage device times: the full setting once more on the wavefront
+  // pipeline (one kernel per stage), timed in the same interleaved rounds.
+  std::map<std::string, double> wf_group_ms;
+  std::vector<double> wf_ms;
+  double wf_dev = 0;
   {
+    const Setting* full_setting = nullptr;
+    bool have_lambert = false;
+    for (const Setting& s : settings) {
+      if (s.label == "full") full_setting = &s;
+      if (s.lambert) have_lambert = true;
+    }
+    std::unique_ptr<Renderer> wf_timer;
+    if (full_setting && have_lambert) {
+      RenderSettings rs = settings_for(c, *full_setting, o.seed);
+      rs.pipeline = "wavefront";
+      wf_timer = std::make_unique<Renderer>(c.cl, c.scene.scene, rs, c.scene.spmms);
+      wf_timer->render_frame(false);  // warm-up (first launch of each shape)
+      wf_timer->reset();
+      res.wavefront_variant = wf_timer->variant().key() + " (wavefront)";
+    }
     std::map<std::string, Setting> configs;
     bool have_spp = false;
     for (const Setting& s : settings) {
@@ -590,7 +611,7 @@ ReportResult run_report(const ReportOptions& o, std::ostream& log) {
     }
     say("interleaved timing: " + std::to_string(timers.size()) + " configurations x " + std::to_string(o.frames) +
         " frames ...");
-    for (int f = 0; f < o.frames; ++f)
+    for (int f = 0; f < o.frames; ++f) {
       for (auto& t : timers) {
         cl->finish();
         cl->reset_stage_times();
@@ -599,7 +620,22 @@ ReportResult run_report(const ReportOptions& o, std::ostream& log) {
         for (const auto& st : cl->stage_times())
           if (st.name == "render_frame") timed_dev[t.first] += st.total_ms / double(o.frames);
       }
+      if (wf_timer) {
+        cl->finish();
+        cl->reset_stage_times();
+        wf_timer->render_frame(false);
+        wf_ms.push_back(wf_timer->stats().frame_ms.back());
+        for (const auto& st : cl->stage_times()) {
+          std::string g = wavefront_stage_group(st.name);
+          if (g.empty()) continue;
+          wf_group_ms[g] += st.total_ms / double(o.frames);
+          wf_dev += st.total_ms / double(o.frames);
+        }
+      }
+    }
   }
+  res.wavefront_ms = median(wf_ms);
+  res.wavefront_device_ms = wf_dev;
   for (const Setting& s : settings) {
     if (s.spp > 0) continue;
     std::string key = s.config_key();
@@ -740,6 +776,13 @@ ReportResult run_report(const ReportOptions& o, std::ostream& log) {
     row("RT", rt, t_rt);
     row("RT+BF", bfr, t_bf - t_rt);
     row("RT+BF+RES", full, t_full - t_bf);
+    if (!wf_ms.empty()) {
+      const char* groups[3] = {"ray tracing", "basis", "residual"};
+      for (int i = 0; i < 3; ++i) {
+        res.table3[i].stage_ms = wf_group_ms[groups[i]];
+        res.table3[i].stage_pct = wf_dev > 0 ? 100.0 * res.table3[i].stage_ms / wf_dev : 0;
+      }
+    }
   }
 
   // ---- files -------------------------------------------------------------------------------
@@ -778,12 +821,13 @@ ReportResult run_report(const ReportOptions& o, std::ostream& log) {
   }
   {
     std::ofstream f(o.outdir + "/table3.csv");
-    f << "row,ms_per_frame,partial_ms,partial_pct,fps,device_ms_render_frame,stage_split,primary_rays,shadow_rays,"
-         "ao_rays\n";
+    f << "row,ms_per_frame,partial_ms,partial_pct,fps,device_ms_render_frame,wavefront_stage_device_ms,"
+         "wavefront_stage_pct,primary_rays,shadow_rays,ao_rays\n";
     for (const auto& t : res.table3)
       f << t.name << "," << gfmt(t.ms) << "," << gfmt(t.partial_ms) << "," << gfmt(t.partial_pct, 4) << ","
-        << gfmt(t.fps) << "," << gfmt(t.device_ms) << ",n/a (megakernel)," << t.primary_rays << "," << t.shadow_rays
-        << "," << t.ao_rays << "\n";
+        << gfmt(t.fps) << "," << gfmt(t.device_ms) << "," << (t.stage_ms < 0 ? "n/a" : gfmt(t.stage_ms)) << ","
+        << (t.stage_ms < 0 ? "n/a" : gfmt(t.stage_pct, 4)) << "," << t.primary_rays << "," << t.shadow_rays << ","
+        << t.ao_rays << "\n";
   }
   std::string t4 = table4_markdown(res);
   {
@@ -862,14 +906,24 @@ ReportResult run_report(const ReportOptions& o, std::ostream& log) {
       md << "## Table 3: partial times by subtraction (paper section 5.2)\n\n";
       md << "RT = every SPMM replaced by a Lambertian of its mean albedo (same rays); BF = (residual off) - RT; "
             "RES = (full) - (residual off). Percentages of the full frame time.\n\n";
-      md << "| #BF | part | frame ms | partial ms | % | FPS | device ms (render_frame) | per-stage device times | rays/frame (primary, shadow, AO) |\n";
-      md << "|---|---|---|---|---|---|---|---|---|\n";
+      md << "Exact per-stage device times: the full setting rendered once more on the wavefront pipeline "
+            "(`--pipeline wavefront`, one kernel per stage), timed in the same interleaved rounds; RT = generate, "
+            "intersect, shade, occlusion, accumulate; BF = SPMM texel, expand, the per-model basis kernels, sum; "
+            "RES = view slots, light slots + PCA residual. Percentages of the wavefront's device time.\n\n";
+      md << "| #BF | part | frame ms | partial ms | % | FPS | device ms (render_frame) | wavefront stage device ms | wavefront % | rays/frame (primary, shadow, AO) |\n";
+      md << "|---|---|---|---|---|---|---|---|---|---|\n";
       for (const auto& t : res.table3)
         md << "| " << fmt(res.mean_bf, 2) << " | " << t.name << " | " << fmt(t.ms, 2) << " | " << fmt(t.partial_ms, 2)
-           << " | " << fmt(t.partial_pct, 1) << " | " << fmt(t.fps, 2) << " | " << fmt(t.device_ms, 2)
-           << " | n/a (megakernel: one stage) | " << t.primary_rays << ", " << t.shadow_rays << ", " << t.ao_rays
-           << " |\n";
+           << " | " << fmt(t.partial_pct, 1) << " | " << fmt(t.fps, 2) << " | " << fmt(t.device_ms, 2) << " | "
+           << (t.stage_ms < 0 ? std::string("n/a") : fmt(t.stage_ms, 2)) << " | "
+           << (t.stage_ms < 0 ? std::string("n/a") : fmt(t.stage_pct, 1)) << " | " << t.primary_rays << ", "
+           << t.shadow_rays << ", " << t.ao_rays << " |\n";
       md << "\n";
+      if (res.wavefront_ms > 0)
+        md << "Wavefront run (" << res.wavefront_variant << "): " << fmt(res.wavefront_ms, 2)
+           << " ms/frame wall, " << fmt(res.wavefront_device_ms, 2)
+           << " ms/frame device over all stages; the megakernel's full row: " << fmt(res.table3.back().ms, 2)
+           << " ms/frame.\n\n";
     }
     if (!res.slopes.empty()) {
       md << "## Convergence of the progressive estimators\n\n";

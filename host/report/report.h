@@ -102,6 +102,9 @@ double ls_slope(const std::vector<double>& x, const std::vector<double>& y);
 struct Table3Row {
   std::string name;          // "RT", "RT+BF", "RT+BF+RES"
   double ms = 0, partial_ms = 0, partial_pct = 0, fps = 0, device_ms = 0;
+  // exact device ms per frame of the row's part, measured on the wavefront pipeline (same
+  // full setting): RT = ray-tracing stages, BF = basis stages, RES = residual stages; -1 = not run
+  double stage_ms = -1, stage_pct = 0;
   uint64_t primary_rays = 0, shadow_rays = 0, ao_rays = 0;
 };
 
@@ -115,6 +118,9 @@ struct ReportResult {
   std::vector<ConvergencePoint> convergence;
   std::vector<Slope> slopes;
   std::vector<Table3Row> table3;
+  double wavefront_ms = 0;         // median wall ms/frame of the wavefront run (0: not run)
+  double wavefront_device_ms = 0;  // its device ms per frame over all stages
+  std::string wavefront_variant;
   bool plots = false;
   std::string plot_message;
 };

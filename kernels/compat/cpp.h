@@ -62,6 +62,7 @@ static inline uint m_as_uint(float f) { uint u; std::memcpy(&u, &f, 4); return u
 static inline float m_as_float(uint u) { float f; std::memcpy(&f, &u, 4); return f; }
 
 
+static inline uint queue_push(uint* counter) { return __atomic_fetch_add(counter, 1u, __ATOMIC_RELAXED); }
 static inline void status_count(uint* status, uint word) { __atomic_fetch_add(&status[word], 1u, __ATOMIC_RELAXED); }
 static inline void status_set_first(uint* status, uint word, uint value) {
   uint expected = 0u;

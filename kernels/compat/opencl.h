@@ -46,6 +46,8 @@ SPMM_FN uint4 make_uint4(uint x, uint y, uint z, uint w) { return (uint4)(x, y, 
 
 /* Device status counters (types.h STATUS_*): the only way kernels report failures. */
 SPMM_FN void status_count(SPMM_GLOBAL uint* status, uint word) { atomic_inc(&status[word]); }
+/* Queue append (wavefront pipeline): returns the slot reserved in the queue. */
+SPMM_FN uint queue_push(SPMM_GLOBAL uint* counter) { return atomic_inc(counter); }
 SPMM_FN void status_set_first(SPMM_GLOBAL uint* status, uint word, uint value) {
   atomic_cmpxchg(&status[word], 0u, value);
 }

@@ -52,6 +52,12 @@
 #ifndef HAS_SPMM
 #define HAS_SPMM 0
 #endif
+/* SPMM_HOIST=0 recomputes the light-independent material work (stage_material_setup) for
+ * every light instead of once per shading point: the paper's original data flow, kept only to
+ * measure what the hoisting of section 5.3 buys (perf/hoist_bench). */
+#ifndef SPMM_HOIST
+#define SPMM_HOIST 1
+#endif
 
 #if HAS_SPMM
 #include "../spmm/eval.h"
@@ -199,12 +205,9 @@ typedef struct ShadeCtx {
 #endif
 } ShadeCtx;
 
-SPMM_FN ShadeCtx stage_material_setup(const SceneBuffers* s, DevMaterial m, SurfacePoint sp, V3 wo,
-                                      DevFrame fr
-#if HAS_SPMM
-                                      , SPMM_TABLES_PARAM
-#endif
-) {
+/* The light-independent part every material has: albedo, shading frame, wo in that frame.
+ * is_spmm is set from the material's flags; the SPMM part is stage_material_spmm. */
+SPMM_FN ShadeCtx stage_material_frame(const SceneBuffers* s, DevMaterial m, SurfacePoint sp, V3 wo) {
   ShadeCtx c;
   c.albedo = v3_from_f4(m.base_color);
 #if HAS_TEXTURES
@@ -213,6 +216,8 @@ SPMM_FN ShadeCtx stage_material_setup(const SceneBuffers* s, DevMaterial m, Surf
                 sp.uv.x * (real)m.uv_xform1.x + sp.uv.y * (real)m.uv_xform1.y + (real)m.uv_xform1.z);
     c.albedo = v3_mul(c.albedo, tex_sample(s, m.base_tex, uvt));
   }
+#else
+  (void)s;
 #endif
   c.frame.n = sp.ns;
   c.frame.t = sp.tangent;
@@ -220,17 +225,41 @@ SPMM_FN ShadeCtx stage_material_setup(const SceneBuffers* s, DevMaterial m, Surf
   c.wo_local = frame_to_local(c.frame, wo);
   c.is_spmm = 0;
 #if HAS_SPMM
-  if ((m.flags & MAT_SPMM) != 0u) {
-    c.is_spmm = 1;
-    c.npca = fr.npca;
-    c.residual = (fr.flags & FRAME_RESIDUAL) != 0u;
-    c.spmm_desc = s->spmm_descs[m.spmm];
-    c.spmm_texel = spmm_texel_uv(SPMM_TABLES, &c.spmm_desc, sp.uv.x, sp.uv.y, (real)m.spmm_uv_scale);
-    c.spmm_view = spmm_view(SPMM_TABLES, &c.spmm_desc, c.wo_local, c.residual);
-  }
+  c.is_spmm = (m.flags & MAT_SPMM) != 0u;
 #endif
   return c;
 }
+
+#if HAS_SPMM
+/* The light-independent SPMM work of one shading point: texel, cluster and function ids, PCA
+ * coefficients (SpmmTexel) and the view-direction slot weights (SpmmView). */
+SPMM_FN void stage_material_spmm(const SceneBuffers* s, DevMaterial m, SurfacePoint sp, DevFrame fr,
+                                 ShadeCtx* c, SPMM_TABLES_PARAM) {
+  c->npca = fr.npca;
+  c->residual = (fr.flags & FRAME_RESIDUAL) != 0u;
+  c->spmm_desc = s->spmm_descs[m.spmm];
+  c->spmm_texel = spmm_texel_uv(SPMM_TABLES, &c->spmm_desc, sp.uv.x, sp.uv.y, (real)m.spmm_uv_scale);
+  c->spmm_view = spmm_view(SPMM_TABLES, &c->spmm_desc, c->wo_local, c->residual);
+}
+#endif
+
+SPMM_FN ShadeCtx stage_material_setup(const SceneBuffers* s, DevMaterial m, SurfacePoint sp, V3 wo,
+                                      DevFrame fr
+#if HAS_SPMM
+                                      , SPMM_TABLES_PARAM
+#endif
+) {
+  ShadeCtx c = stage_material_frame(s, m, sp, wo);
+#if HAS_SPMM
+  if (c.is_spmm) stage_material_spmm(s, m, sp, fr, &c, SPMM_TABLES);
+#else
+  (void)fr;
+#endif
+  return c;
+}
+
+/* Lambertian f_r cos for a light direction wl in the shading frame (both above the horizon). */
+SPMM_FN V3 stage_plain_eval(const ShadeCtx* c, V3 wl) { return v3_scale(c->albedo, wl.z * SPMM_INV_PI); }
 
 /* f_r * cos(theta_i) for light direction wi (world, unit). For SPMM materials the BTF of
  * equation 1 already carries the cosine of each basis (equation 2). */
@@ -245,7 +274,7 @@ SPMM_FN V3 stage_material_eval(const ShadeCtx* c, V3 wi
   if (c->is_spmm)
     return spmm_eval_light(SPMM_TABLES, &c->spmm_desc, &c->spmm_texel, &c->spmm_view, wl, c->npca, c->residual);
 #endif
-  return v3_scale(c->albedo, wl.z * SPMM_INV_PI);
+  return stage_plain_eval(c, wl);
 }
 
 /* ---------------------------------------------------------------- lights */
@@ -366,6 +395,32 @@ SPMM_FN void accumulate_guarded(SPMM_GLOBAL float4* sum, SPMM_GLOBAL float4* com
 
 SPMM_FN V3 reflect_dir(V3 d, V3 n) { return v3_sub(d, v3_scale(n, (real)2 * v3_dot(d, n))); }
 
+/* The perfect mirror's continuation ray. */
+SPMM_FN Ray stage_mirror_ray(Ray ray, SurfacePoint sp) {
+  Ray r;
+  r.d = v3_norm(reflect_dir(ray.d, sp.ng));
+  r.o = offset_ray_origin(sp.p, sp.ng);
+  r.tmin = (real)0;
+  r.tmax = (real)3.0e38;
+  return r;
+}
+
+/* The frame's AO ray (equation 7): cosine-distributed about ns, length ao_radius. Returns 0
+ * when the direction falls below the geometric surface; *weight = 1 / pdf * cos = pi / cos_s
+ * (the estimator f cos / pdf multiplies f cos by it). */
+SPMM_FN int stage_sample_ao(SurfacePoint sp, RngKey key, DevFrame fr, Ray* ar, real* weight) {
+  V3 l = sample_cosine_hemisphere(rng_uniform(key, DIM_AO_U), rng_uniform(key, DIM_AO_V));
+  Frame nf = frame_from_normal(sp.ns);
+  V3 wi = frame_to_world(nf, l);
+  if (!(v3_dot(wi, sp.ng) > (real)0 && l.z > (real)0)) return 0;
+  ar->o = offset_ray_origin(sp.p, sp.ng);
+  ar->d = wi;
+  ar->tmin = (real)0;
+  ar->tmax = (real)fr.ao_radius;
+  *weight = SPMM_PI / l.z;
+  return 1;
+}
+
 /* ---------------------------------------------------------------- one pixel, one frame */
 
 /* Traces one sample for pixel `pixel` and adds its contributions to the planes. Returns the
@@ -402,12 +457,7 @@ SPMM_FN uint render_pixel(const SceneBuffers* s, DevCamera cam, DevFrame fr, uin
     if ((m.flags & MAT_MIRROR) != 0u) {
       if (depth == fr.max_depth) break;
       throughput = v3_mul(throughput, v3_from_f4(m.base_color));
-      Ray r;
-      r.d = v3_norm(reflect_dir(ray.d, sp.ng));
-      r.o = offset_ray_origin(sp.p, sp.ng);
-      r.tmin = (real)0;
-      r.tmax = (real)3.0e38;
-      ray = r;
+      ray = stage_mirror_ray(ray, sp);
       ++n_spec;
       continue;
     }
@@ -422,6 +472,13 @@ SPMM_FN uint render_pixel(const SceneBuffers* s, DevCamera cam, DevFrame fr, uin
       LightSample ls = stage_sample_light(s, k, sp, key, DIM_LIGHT_BASE + 4u * (depth * fr.num_lights + k),
                                           (real)fr.scene_scale);
       if (!ls.valid) continue;
+#if !SPMM_HOIST
+      ctx = stage_material_setup(s, m, sp, wo, fr
+#if HAS_SPMM
+                                 , SPMM_TABLES
+#endif
+      );
+#endif
       V3 f = stage_material_eval(&ctx, ls.wi
 #if HAS_SPMM
                                  , SPMM_TABLES
@@ -436,27 +493,20 @@ SPMM_FN uint render_pixel(const SceneBuffers* s, DevCamera cam, DevFrame fr, uin
     }
 #if HAS_AO
     if ((fr.flags & FRAME_AO) != 0u) {
-      V3 l = sample_cosine_hemisphere(rng_uniform(key, DIM_AO_U), rng_uniform(key, DIM_AO_V));
-      Frame nf = frame_from_normal(sp.ns);
-      V3 wi = frame_to_world(nf, l);
-      if (v3_dot(wi, sp.ng) > (real)0 && l.z > (real)0) {
-        Ray ar;
-        ar.o = offset_ray_origin(sp.p, sp.ng);
-        ar.d = wi;
-        ar.tmin = (real)0;
-        ar.tmax = (real)fr.ao_radius;
+      Ray ar;
+      real aw;
+      if (stage_sample_ao(sp, key, fr, &ar, &aw)) {
         ++n_ao;
         int occ = bvh_trace_occluded(s->bvh_nodes, s->bvh_tris, ar);
         if (occ & BVH_STACK_OVERFLOW) status_count(status, STATUS_STACK_OVERFLOW);
         if (!(occ & 1)) {
-          V3 f = stage_material_eval(&ctx, wi
+          V3 f = stage_material_eval(&ctx, ar.d
 #if HAS_SPMM
                                      , SPMM_TABLES
 #endif
           );
-          /* f cos / pdf with pdf = cos_s / pi */
           accumulate_guarded(sum, comp, status, num_pixels, ambient_plane, pixel,
-                             v3_scale(v3_mul(throughput, f), SPMM_PI / l.z));
+                             v3_scale(v3_mul(throughput, f), aw));
         }
       }
     }

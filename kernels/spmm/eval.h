@@ -79,17 +79,27 @@ SPMM_FN SpmmView spmm_view(SPMM_TABLES_PARAM, const DevSpmmDesc* d, V3 wo, int r
   return v;
 }
 
+/* The stored data of basis term k of texel t: dictionary entry (kappa; rotated normal n, model
+ * id) and weight alpha (rgb). */
+SPMM_FN void spmm_basis_fetch(SPMM_TABLES_PARAM, const DevSpmmDesc* d, const SpmmTexel* t, uint k,
+                              float4* kappa, V3* n, uint* model, V3* weight) {
+  uint j = SPMM_FETCH_FINDEX(t->fn + k);
+  *kappa = SPMM_FETCH_DICT(2u * (d->dict_base + j));
+  float4 nm = SPMM_FETCH_DICT(2u * (d->dict_base + j) + 1u);
+  float4 a = SPMM_FETCH_WEIGHTS(t->fn + k);
+  *model = (uint)nm.w;
+  *n = v3((real)nm.x, (real)nm.y, (real)nm.z);
+  *weight = v3((real)a.x, (real)a.y, (real)a.z);
+}
+
 /* Basis term k of texel t: alpha_k (rgb) * rho_k(wi, wo). Reports the model id, the weight and
  * rho_k (for spmm eval's breakdown). */
 SPMM_FN V3 spmm_basis_term(SPMM_TABLES_PARAM, const DevSpmmDesc* d, const SpmmTexel* t, uint k, V3 wi,
                            V3 wo, uint* model, V3* weight, real* rho) {
-  uint j = SPMM_FETCH_FINDEX(t->fn + k);
-  float4 kappa = SPMM_FETCH_DICT(2u * (d->dict_base + j));
-  float4 nm = SPMM_FETCH_DICT(2u * (d->dict_base + j) + 1u);
-  float4 a = SPMM_FETCH_WEIGHTS(t->fn + k);
-  *model = (uint)nm.w;
-  *weight = v3((real)a.x, (real)a.y, (real)a.z);
-  *rho = basis_eval(*model, kappa, v3((real)nm.x, (real)nm.y, (real)nm.z), wi, wo);
+  float4 kappa;
+  V3 n;
+  spmm_basis_fetch(SPMM_TABLES, d, t, k, &kappa, &n, model, weight);
+  *rho = basis_eval(*model, kappa, n, wi, wo);
   return v3_scale(*weight, *rho);
 }
 
@@ -105,6 +115,17 @@ SPMM_FN V3 spmm_eval_basis(SPMM_TABLES_PARAM, const DevSpmmDesc* d, const SpmmTe
   return acc;
 }
 
+#if SPMM_RESIDUAL
+/* The residual eps(t, wi, wo) of equation 1 for light direction wi (light slots + PCA sum). */
+SPMM_FN V3 spmm_eval_residual(SPMM_TABLES_PARAM, const DevSpmmDesc* d, const SpmmTexel* t,
+                              const SpmmView* v, V3 wi, uint npca) {
+  uint lid[3];
+  real lw[3];
+  slot_weights(SPMM_TABLES, d, wi, lid, lw);
+  return spmm_residual(SPMM_TABLES, d, t->cluster, lid, lw, v->ids, v->w, t->coef, npca);
+}
+#endif
+
 /* Per-light part of equation 1: rgb BTF value for light direction wi. npca: PCA terms wanted
  * (clamped to the packed count and SPMM_NPCA); residual = 0 leaves the residual out. */
 SPMM_FN V3 spmm_eval_light(SPMM_TABLES_PARAM, const DevSpmmDesc* d, const SpmmTexel* t,
@@ -112,12 +133,7 @@ SPMM_FN V3 spmm_eval_light(SPMM_TABLES_PARAM, const DevSpmmDesc* d, const SpmmTe
   if (wi.z <= (real)0 || v->wo.z <= (real)0) return v3s((real)0);
   V3 f = spmm_eval_basis(SPMM_TABLES, d, t, wi, v->wo);
 #if SPMM_RESIDUAL
-  if (residual && (d->flags & SPMM_DESC_RESIDUAL)) {
-    uint lid[3];
-    real lw[3];
-    slot_weights(SPMM_TABLES, d, wi, lid, lw);
-    f = v3_add(f, spmm_residual(SPMM_TABLES, d, t->cluster, lid, lw, v->ids, v->w, t->coef, npca));
-  }
+  if (residual && (d->flags & SPMM_DESC_RESIDUAL)) f = v3_add(f, spmm_eval_residual(SPMM_TABLES, d, t, v, wi, npca));
 #endif
   return f;
 }

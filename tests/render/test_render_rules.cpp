@@ -31,43 +31,6 @@ double mean(const Image& img) {
   return s / img.pixels.size();
 }
 
-// A scene with exactly the requested features, for running every kernel variant.
-Scene feature_scene(bool punctual, bool area, bool mirror, bool textured) {
-  Scene s;
-  s.source = "<features>";
-  int floor = add_material(s, "floor", glm::vec3(0.7f));
-  if (textured) {
-    Texture t;
-    t.width = t.height = 2;
-    t.rgba8 = {255, 0, 0, 255, 0, 255, 0, 255, 0, 0, 255, 255, 255, 255, 255, 255};
-    s.textures.push_back(t);
-    s.materials[floor].base_texture = 0;
-  }
-  add_floor(s, 3.0f, floor);
-  if (mirror) {
-    int mm = add_material(s, "mirror", glm::vec3(0.9f));
-    s.materials[mm].mirror = true;
-    add_polygon(s, {{-1, 0, -1}, {1, 0, -1}, {1, 1.5f, -1}, {-1, 1.5f, -1}}, mm);
-  }
-  if (area) {
-    int lm = add_material(s, "light", glm::vec3(0), glm::vec3(4.0f));
-    add_polygon(s, {{-0.3f, 2, -0.3f}, {0.3f, 2, -0.3f}, {0.3f, 2, 0.3f}, {-0.3f, 2, 0.3f}}, lm);
-  }
-  if (punctual) {
-    PunctualLight pl;
-    pl.position = glm::vec3(0.5f, 1.5f, 0.5f);
-    pl.intensity = 3.0f;
-    s.lights.push_back(pl);
-  }
-  Camera c;
-  c.eye = glm::vec3(0, 1.0f, 2.5f);
-  c.forward = glm::normalize(glm::vec3(0, -0.4f, -1));
-  c.up = glm::normalize(glm::cross(glm::cross(c.forward, glm::vec3(0, 1, 0)), c.forward));
-  c.yfov = 1.0f;
-  s.cameras.push_back(c);
-  return s;
-}
-
 }  // namespace
 
 TEST(RenderRules, EmissionChangeKeepsAccumulationAndScalesLinearly) {

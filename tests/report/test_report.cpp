@@ -344,7 +344,17 @@ TEST(ReportCommand, Table3BySubtraction) {
   // same rays: the Lambertian twin traces the same primary and AO rays
   EXPECT_EQ(c.rows[0].at("primary_rays"), c.rows[2].at("primary_rays"));
   EXPECT_EQ(c.rows[0].at("ao_rays"), c.rows[2].at("ao_rays"));
-  EXPECT_EQ(c.rows[2].at("stage_split"), "n/a (megakernel)");
+  // Exact per-stage device times from the wavefront run: every part took device time, and the
+  // three groups cover every wavefront stage (their shares add up to 100%).
+  double pct = 0;
+  for (const auto& row : c.rows) {
+    EXPECT_GT(num(row, "wavefront_stage_device_ms"), 0.0) << row.at("row");
+    pct += num(row, "wavefront_stage_pct");
+  }
+  EXPECT_NEAR(pct, 100.0, 0.02);  // CSV: 4 significant digits each
+  std::ifstream md(out + "/report.md");
+  std::string text((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("Wavefront run ("), std::string::npos);
 }
 
 TEST(ReportCommand, PlotsOrAClearWarning) {
