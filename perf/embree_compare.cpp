@@ -340,8 +340,10 @@ std::vector<float4> primary_rays(const View& f, int w, int h) {
 // kernels' offset_ray_origin along the geometric normal facing the incoming ray.
 void secondary_rays(const perf::TriMesh& m, const View& f, const std::vector<float4>& prim_rays,
                     const Hits& ph, float ao_radius, std::vector<float4>* shadow,
-                    std::vector<float4>* ao) {
+                    std::vector<float4>* ao, std::vector<float4>* diffuse) {
+  // A square area light above the scene (side 0.4 x radius): one uniform point per shadow ray.
   glm::vec3 light = f.c + glm::vec3(0.3f, 2.f, 0.2f) * f.radius;
+  const float side = 0.4f * f.radius;
   std::mt19937 rng(1234);
   std::uniform_real_distribution<float> U(0.f, 1.f);
   for (size_t i = 0; i < ph.prim.size(); ++i) {
@@ -357,7 +359,8 @@ void secondary_rays(const perf::TriMesh& m, const View& f, const std::vector<flo
     n /= nl;
     if (glm::dot(n, d) > 0.f) n = -n;
     V3 po = offset_ray_origin(v3(p.x, p.y, p.z), v3(n.x, n.y, n.z));
-    glm::vec3 ls = light - glm::vec3(po.x, po.y, po.z);
+    glm::vec3 y = light + glm::vec3((U(rng) - 0.5f) * side, 0.f, (U(rng) - 0.5f) * side);
+    glm::vec3 ls = y - glm::vec3(po.x, po.y, po.z);
     shadow->push_back(make_float4(po.x, po.y, po.z, 0.f));
     shadow->push_back(make_float4(ls.x, ls.y, ls.z, 1.f));
     // Cosine-weighted hemisphere direction (Malley's method) in the frame of n.
@@ -367,6 +370,12 @@ void secondary_rays(const perf::TriMesh& m, const View& f, const std::vector<flo
     V3 w = frame_to_world(bf, v3(r * std::cos(phi), r * std::sin(phi), std::sqrt(std::max(0.f, 1.f - u1))));
     ao->push_back(make_float4(po.x, po.y, po.z, 0.f));
     ao->push_back(make_float4(w.x, w.y, w.z, ao_radius));
+    // Diffuse bounce: an independent cosine direction, closest hit, unbounded.
+    float v1 = U(rng), v2 = U(rng);
+    float rr = std::sqrt(v1), ph2 = 6.2831853f * v2;
+    V3 wd = frame_to_world(bf, v3(rr * std::cos(ph2), rr * std::sin(ph2), std::sqrt(std::max(0.f, 1.f - v1))));
+    diffuse->push_back(make_float4(po.x, po.y, po.z, 0.f));
+    diffuse->push_back(make_float4(wd.x, wd.y, wd.z, 3.0e38f));
   }
 }
 
@@ -453,10 +462,11 @@ int main(int argc, char** argv) {
     // Reference primary hits (Embree) generate the secondary rays, so all tracers see the same.
     Hits eprim;
     embree_trace(emb, kinds[0].rays, false, threads, &eprim);
-    Kind sh{"shadow", {}, true}, ao{"ao", {}, true};
-    secondary_rays(m, f, kinds[0].rays, eprim, ao_frac * f.radius, &sh.rays, &ao.rays);
+    Kind sh{"shadow", {}, true}, ao{"ao", {}, true}, dif{"diffuse", {}, false};
+    secondary_rays(m, f, kinds[0].rays, eprim, ao_frac * f.radius, &sh.rays, &ao.rays, &dif.rays);
     kinds.push_back(std::move(sh));
     kinds.push_back(std::move(ao));
+    kinds.push_back(std::move(dif));
     for (const std::string& path : dumps) {
       perf::RayDump d = perf::read_ray_dump(path);
       kinds.push_back({"dump:" + path, std::move(d.rays), d.kind == perf::RAYDUMP_OCCLUSION});

@@ -73,6 +73,7 @@ int main(int argc, char** argv) {
       row["mrays_per_s"] = j["mrays_per_s"];
       row["device_ms_per_stage"] = j["device_ms_per_stage"];
       row["bvh"] = j["bvh"];
+      row["compile"] = j["compile"];  // ms, cached, cache kind (cold when the PoCL cache is empty)
       out["scenes"].push_back(row);
       std::cerr << c.name << ": " << row["ms_per_frame_median"].get<double>() << " ms/frame\n";
     }

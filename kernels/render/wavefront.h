@@ -10,7 +10,8 @@
  *   wf_spmm_texel   SPMM shading records -> texel, cluster, function ids, PCA coefficients
  *   wf_spmm_expand  SPMM queries -> (query, term) pairs, one queue per basis model
  *   wf_basis_<M>    one kernel per basis model M: every pair of that model, no branch on
- *                   the model, so PoCL vectorizes it across work-items
+ *                   the model (uniform control flow; PoCL 3.1 still does not vectorize it
+ *                   across work-items, see docs/ARCHITECTURE.md)
  *   wf_spmm_view    SPMM shading records -> view-direction slot weights  (residual)
  *   wf_residual     SPMM queries -> light slot weights + PCA residual      (residual)
  *   wf_spmm_sum     SPMM queries -> f = sum of the terms + residual (the megakernel's order)

@@ -44,6 +44,17 @@ def main():
             cell = lambda r: "%.2f (%.0f%%)" % (float(t[r]["partial_ms"]), float(t[r]["partial_pct"]))
             print("| %s | %s | %s | %s | %s | %.1f | %.1f |" % (s, nbf, cell("RT"), cell("RT+BF"), cell("RT+BF+RES"),
                                                               float(t["RT+BF"]["fps"]), float(t["RT+BF+RES"]["fps"])))
+    print("\n## Table 3, exact per-stage device times (wavefront pipeline, same full setting)\n")
+    print("| scene | RT device ms (%) | BF device ms (%) | RES device ms (%) | SPMM share |")
+    print("|---|---|---|---|---|")
+    for s in scenes:
+        name = s.split(":", 1)[1] if ":" in s else s
+        t = {r["row"]: r for r in rows(os.path.join(out, name, "table3.csv"))}
+        if len(t) == 3 and t["RT"].get("wavefront_stage_device_ms", "n/a") != "n/a":
+            cell = lambda r: "%.2f (%.0f%%)" % (float(t[r]["wavefront_stage_device_ms"]),
+                                                float(t[r]["wavefront_stage_pct"]))
+            share = float(t["RT+BF"]["wavefront_stage_pct"]) + float(t["RT+BF+RES"]["wavefront_stage_pct"])
+            print("| %s | %s | %s | %s | %.0f%% |" % (s, cell("RT"), cell("RT+BF"), cell("RT+BF+RES"), share))
     print("\n## Convergence slopes (log RMSE against log spp)\n")
     print("| scene | estimator | slope raw (spp <= R/16) | slope corrected (spp <= R/4) |")
     print("|---|---|---|---|")
