@@ -59,6 +59,26 @@ TEST_F(Cli, RendersTheBuiltInSceneWithStatistics) {
   EXPECT_NE(j["variant"].get<std::string>().find(".res4."), std::string::npos) << j["variant"];
 }
 
+TEST_F(Cli, WavefrontPipelineReportsItsStages) {
+  // --pipeline wavefront: the same image as the megakernel (bit-identical on PoCL for this scene,
+  // tests/render/test_render_wavefront.cpp) and one timed entry per stage in the statistics.
+  std::string a = kTmp + "/mega.exr", b = kTmp + "/wave.exr", stats = kTmp + "/wave.json";
+  ASSERT_EQ(run("render --spp 2 --res 32x24 --seed 5 --quiet --pipeline mega -o " + a).code, 0);
+  Result r = run("render --spp 2 --res 32x24 --seed 5 --quiet --pipeline wavefront -o " + b + " --stats " + stats);
+  ASSERT_EQ(r.code, 0) << r.output;
+  spmmrt::Image ia = spmmrt::read_image(a), ib = spmmrt::read_image(b);
+  ASSERT_EQ(ia.pixels.size(), ib.pixels.size());
+  for (size_t i = 0; i < ia.pixels.size(); ++i) ASSERT_NEAR(ia.pixels[i], ib.pixels[i], 1e-5f * (1 + ia.pixels[i]));
+  std::ifstream f(stats);
+  nlohmann::json j = nlohmann::json::parse(f);
+  EXPECT_EQ(j["pipeline"], "wavefront");
+  for (const char* st : {"wf_generate", "wf_intersect", "wf_shade", "wf_spmm_texel", "wf_spmm_view", "wf_residual",
+                         "wf_spmm_sum", "wf_occlusion", "wf_accumulate"})
+    EXPECT_TRUE(j["device_ms_per_stage"].contains(st)) << st;
+  EXPECT_FALSE(j["device_ms_per_stage"].contains("render_frame"));
+  EXPECT_EQ(run("render --pipeline hybrid -o " + kTmp + "/h.png").code, 1);  // CLI11 IsMember
+}
+
 TEST_F(Cli, ExrOutputIsLinearFloat) {
   std::string out = kTmp + "/cornell.exr";
   Result r = run("render --spp 2 --res 32x32 --quiet -o " + out);

@@ -275,6 +275,32 @@ TEST(RenderSpmm, AllFeaturesKernelRendersTheSameImage) {
   EXPECT_LT(max_abs_diff(special.resolve(), all.resolve()), 1e-6);
 }
 
+TEST(RenderSpmm, HoistedAndPerLightSetupRenderTheSameImage) {
+  // SPMM_HOIST=0 (RenderSettings::spmm_hoist = false) recomputes the light-independent SPMM
+  // work for every light, the paper's original data flow, kept to measure the hoisting
+  // (perf/hoist_bench). The work is a pure function of the shading point, so the image must
+  // not change; two point lights make the per-light path run more than once per point.
+  Scene s = builtin_cornell_box();
+  std::vector<spmm::Material> spmms = bind_builtin_spmm(s);
+  for (int k = 0; k < 2; ++k) {
+    PunctualLight pl;
+    pl.position = glm::vec3(-0.1f + 0.2f * float(k), 0.45f, 0.05f);  // inside the box (builtin.cpp)
+    pl.intensity = 0.1f;
+    s.lights.push_back(pl);
+  }
+  RenderSettings rs = small();
+  Renderer hoisted(ctx(), s, rs, spmms);
+  rs.spmm_hoist = false;
+  Renderer per_light(ctx(), s, rs, spmms);
+  EXPECT_EQ(per_light.variant().key(), hoisted.variant().key() + ".nohoist");
+  for (int f = 0; f < 2; ++f) hoisted.render_frame(), per_light.render_frame();
+  Image a = hoisted.resolve(), b = per_light.resolve();
+  double m = 0;
+  for (float v : a.pixels) m += v;
+  EXPECT_GT(m, 0.0);
+  EXPECT_EQ(max_abs_diff(a, b), 0.0);
+}
+
 TEST(RenderSpmm, RenderIsLinearInTheBasisWeights) {
   // Without the residual the BTF is linear in the weights alpha_j (equation 1), and with the
   // same seed every sample follows the same path: I(2w) - I(0) = 2 (I(w) - I(0)) per pixel.

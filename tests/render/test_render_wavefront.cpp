@@ -125,6 +125,20 @@ TEST(RenderWavefront, MatchesMegakernelOnTheSpmmVariants) {
   }
 }
 
+TEST(RenderWavefront, MatchesMegakernelWithTheGpuBvhLayout) {
+  // GPUs get BVH2 nodes (device policy); the wavefront kernels are built for that layout too.
+  clx::DevicePolicy saved = pocl_context().policy();
+  clx::DevicePolicy p = saved;
+  p.bvh_layout = "bvh2";
+  pocl_context().set_policy(p);
+  Scene scene = builtin_cornell_box();
+  std::vector<spmm::Material> spmms = bind_builtin_spmm(scene);
+  Pair pr = render_both(scene, small(32, 32, 4), spmms, 2);
+  pocl_context().set_policy(saved);
+  EXPECT_NE(pr.key.find(".b2."), std::string::npos) << pr.key;
+  expect_same(pr);
+}
+
 TEST(RenderWavefront, TiledFramesAndManyLightsMatch) {
   // 16 point lights + AO = 17 queries per shading point, and a frame split into 7 tiles.
   Scene s = feature_scene(true, true, true, false);
