@@ -32,17 +32,6 @@ int material_index(const Scene& s, const std::string& name) {
   throw InputError("benchmark scene " + s.source + ": no material \"" + name + "\"");
 }
 
-uint32_t add_material(Scene& s, const std::string& name, glm::vec3 albedo, glm::vec3 emission = glm::vec3(0.0f)) {
-  Material m;
-  m.name = name;
-  m.base_color = albedo;
-  m.emission = emission;
-  m.metallic = 0.0f;
-  m.roughness = 1.0f;
-  s.materials.push_back(m);
-  return uint32_t(s.materials.size() - 1);
-}
-
 uint32_t add_node(Scene& s, const std::string& name) {
   s.node_names.push_back(name);
   return uint32_t(s.node_names.size() - 1);
@@ -154,7 +143,7 @@ BenchScene cornell_mesh_grid(const Scene& mesh, int copies) {
   const float floor_half = 0.25f;  // the grid covers [-0.25, 0.25]^2 of the 0.556 m floor
   const float cell = 2.0f * floor_half / float(g);
   const float scale = 0.9f * cell / std::max({ext.x, ext.z, 1e-12f});
-  const uint32_t mat = add_material(s, "grid_mesh", glm::vec3(0.75f));
+  const uint32_t mat = s.add_material("grid_mesh", glm::vec3(0.75f));
   const uint32_t node = add_node(s, "grid_mesh");
   for (int c = 0; c < copies; ++c) {
     const int gx = c % g, gz = c / g;
@@ -191,7 +180,7 @@ BenchScene cornell_spmm_patches(int distinct, float aspect) {
     b.spmms.push_back(synth_cached(v.preset, v.seed));
   }
   for (int i = 0; i < 8; ++i) {
-    const uint32_t m = add_material(b.scene, "patch" + std::to_string(i), glm::vec3(0.7f));
+    const uint32_t m = b.scene.add_material("patch" + std::to_string(i), glm::vec3(0.7f));
     b.scene.materials[m].spmm = i % distinct;
     b.scene.materials[m].spmm_uv_scale = 2.0f;
     const float x0 = -1.0f + 0.25f * float(i), x1 = x0 + 0.25f;
@@ -208,7 +197,7 @@ BenchScene cornell_spmm_fraction(double fraction, float aspect) {
   add_front_light(b.scene);
   b.spmms.push_back(synth_cached("wool", 1));
   if (fraction > 0.0) {
-    const uint32_t m = add_material(b.scene, "spmm_quad", glm::vec3(0.7f));
+    const uint32_t m = b.scene.add_material("spmm_quad", glm::vec3(0.7f));
     b.scene.materials[m].spmm = 0;
     b.scene.materials[m].spmm_uv_scale = 4.0f;
     // Slightly past the top/bottom edges so no row of pixel centres misses the quad; the right

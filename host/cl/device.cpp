@@ -800,14 +800,26 @@ namespace {
 constexpr size_t kEmptyBufferBytes = 16;
 }  // namespace
 
-cl::Buffer Context::upload(const std::string& name, const void* data, size_t bytes,
-                           cl_mem_flags flags) {
-  const std::string what = "uploading '" + name + "' (" + mib(bytes) + ")";
-  if (bytes > 0 && !data) throw DeviceError(what + ": no host data");
+void Context::check_alloc_size(const std::string& what, size_t bytes) const {
   if (bytes > info_.max_alloc_bytes)
     throw DeviceError("out of device memory: " + what + " = " + std::to_string(bytes) +
                       " bytes exceeds the largest allocation of '" + info_.name + "' (" +
                       mib_exact(info_.max_alloc_bytes) + ")");
+}
+
+void Context::rethrow_alloc(const cl::Error& e, const std::string& what) const {
+  if (is_memory_error(e.err()))
+    throw DeviceError("out of device memory " + what + " on '" + info_.name + "' (" +
+                      cl_error_name(e.err()) + "; device memory " + mib(info_.global_mem_bytes) +
+                      ", already allocated " + mib(buffer_bytes()) + ")");
+  rethrow(e, what);
+}
+
+cl::Buffer Context::upload(const std::string& name, const void* data, size_t bytes,
+                           cl_mem_flags flags) {
+  const std::string what = "uploading '" + name + "' (" + mib(bytes) + ")";
+  if (bytes > 0 && !data) throw DeviceError(what + ": no host data");
+  check_alloc_size(what, bytes);
   cl::Buffer b;
   try {
     if (bytes == 0) {
@@ -819,11 +831,7 @@ cl::Buffer Context::upload(const std::string& name, const void* data, size_t byt
       b = cl::Buffer(context_, flags, bytes, const_cast<void*>(data));
     }
   } catch (const cl::Error& e) {
-    if (is_memory_error(e.err()))
-      throw DeviceError("out of device memory " + what + " on '" + info_.name + "' (" +
-                        cl_error_name(e.err()) + "; device memory " + mib(info_.global_mem_bytes) +
-                        ", already allocated " + mib(buffer_bytes()) + ")");
-    rethrow(e, what);
+    rethrow_alloc(e, what);
   }
   account(name, bytes);
   return b;
@@ -831,10 +839,7 @@ cl::Buffer Context::upload(const std::string& name, const void* data, size_t byt
 
 cl::Buffer Context::alloc(const std::string& name, size_t bytes, cl_mem_flags flags) {
   const std::string what = "allocating '" + name + "' (" + mib(bytes) + ")";
-  if (bytes > info_.max_alloc_bytes)
-    throw DeviceError("out of device memory: " + what + " = " + std::to_string(bytes) +
-                      " bytes exceeds the largest allocation of '" + info_.name + "' (" +
-                      mib_exact(info_.max_alloc_bytes) + ")");
+  check_alloc_size(what, bytes);
   const size_t n = std::max(bytes, kEmptyBufferBytes);
   cl::Buffer b;
   try {
@@ -845,11 +850,7 @@ cl::Buffer Context::alloc(const std::string& name, size_t bytes, cl_mem_flags fl
     queue_.enqueueFillBuffer(b, zero, 0, n);
     queue_.finish();
   } catch (const cl::Error& e) {
-    if (is_memory_error(e.err()))
-      throw DeviceError("out of device memory " + what + " on '" + info_.name + "' (" +
-                        cl_error_name(e.err()) + "; device memory " + mib(info_.global_mem_bytes) +
-                        ", already allocated " + mib(buffer_bytes()) + ")");
-    rethrow(e, what);
+    rethrow_alloc(e, what);
   }
   account(name, bytes);
   return b;
@@ -868,10 +869,7 @@ cl::Image2D Context::upload_image2d(const std::string& name, const cl::ImageForm
     account(name, bytes);
     return img;
   } catch (const cl::Error& e) {
-    if (is_memory_error(e.err()))
-      throw DeviceError("out of device memory " + what + " on '" + info_.name + "' (" +
-                        cl_error_name(e.err()) + ")");
-    rethrow(e, what);
+    rethrow_alloc(e, what);
   }
 }
 
@@ -888,10 +886,7 @@ cl::Image3D Context::upload_image3d(const std::string& name, const cl::ImageForm
     account(name, bytes);
     return img;
   } catch (const cl::Error& e) {
-    if (is_memory_error(e.err()))
-      throw DeviceError("out of device memory " + what + " on '" + info_.name + "' (" +
-                        cl_error_name(e.err()) + ")");
-    rethrow(e, what);
+    rethrow_alloc(e, what);
   }
 }
 

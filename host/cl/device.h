@@ -184,6 +184,10 @@ class Context {
   void fold_events(bool wait);
   void account(const std::string& name, size_t bytes);
   [[noreturn]] void rethrow(const cl::Error& e, const std::string& what) const;
+  // Allocation failures: a request beyond the device's largest allocation, and the rethrow of
+  // an allocation error (out of memory named with the device's memory and what is allocated).
+  void check_alloc_size(const std::string& what, size_t bytes) const;
+  [[noreturn]] void rethrow_alloc(const cl::Error& e, const std::string& what) const;
 
   DeviceInfo info_;
   DevicePolicy policy_;

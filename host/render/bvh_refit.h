@@ -45,6 +45,17 @@ struct RBox {
 
 inline glm::vec3 xyz(const float4& v) { return {v.x, v.y, v.z}; }
 
+// SAH of a refitted tree: sum over nodes of (A(node) + leaf cost) / A(root); 0 when the root
+// box is empty or degenerate.
+inline double sah_of(const std::vector<RBox>& node_box, const std::vector<double>& leaf_cost) {
+  if (node_box.empty()) return 0.0;
+  double root = node_box[0].area();
+  if (!(root > 0.0)) return 0.0;
+  double sah = 0.0;
+  for (size_t k = 0; k < node_box.size(); ++k) sah += (node_box[k].area() + leaf_cost[k]) / root;
+  return sah;
+}
+
 }  // namespace bvh_refit_detail
 
 // Rewrites tris' vertices from positions/triangles (v0.w keeps the original triangle id; a
@@ -98,12 +109,7 @@ inline double bvh2_refit(std::vector<BvhNode2>& nodes, std::vector<BvhTri>& tris
     node_box[k] = u;
     leaf_cost[k] = double(cl) * bl.area() + double(cr) * br.area();
   }
-  if (nodes.empty()) return 0.0;
-  double root = node_box[0].area();
-  if (!(root > 0.0)) return 0.0;
-  double sah = 0.0;
-  for (size_t k = 0; k < nodes.size(); ++k) sah += (node_box[k].area() + leaf_cost[k]) / root;
-  return sah;
+  return sah_of(node_box, leaf_cost);
 }
 
 
@@ -142,12 +148,7 @@ inline double bvh8_refit(std::vector<BvhNode8>& nodes, std::vector<BvhTri>& tris
     }
     node_box[k] = u;
   }
-  if (nodes.empty()) return 0.0;
-  double root = node_box[0].area();
-  if (!(root > 0.0)) return 0.0;
-  double sah = 0.0;
-  for (size_t k = 0; k < nodes.size(); ++k) sah += (node_box[k].area() + leaf_cost[k]) / root;
-  return sah;
+  return sah_of(node_box, leaf_cost);
 }
 
 }  // namespace spmmrt

@@ -256,6 +256,24 @@ DevFrame Renderer::frame_params() const {
   return fr;
 }
 
+// The scene buffers as kernel arguments 0.. in SceneBuffers order (kernels/render/scene_args.h);
+// returns the next argument index.
+int Renderer::set_scene_args(cl::Kernel& k) {
+  int a = 0;
+  for (const char* n : {"bvh_nodes", "bvh_tris", "triangles", "vertices", "materials", "textures", "texels", "srgb_lut"})
+    k.setArg(a++, buf_[n]);
+  k.setArg(a++, lights_buf_);
+  k.setArg(a++, buf_["emitters"]);
+  if (variant_.spmm) k.setArg(a++, spmm_desc_buf_);
+  return a;
+}
+
+// The SPMM tables (SPMM_KERNEL_PARAMS order) from argument a on; returns the next index.
+int Renderer::set_spmm_table_args(cl::Kernel& k, int a) {
+  for (cl::Memory& t : spmm_tables_) k.setArg(a++, t);
+  return a;
+}
+
 void Renderer::render_frame(bool count_rays) {
   if (wavefront_) {
     wf_render_frame(count_rays);
@@ -264,17 +282,7 @@ void Renderer::render_frame(bool count_rays) {
   double t0 = now_ms();
   DevFrame fr = frame_params();
 
-  int a = 0;
-  k_render_.setArg(a++, buf_["bvh_nodes"]);
-  k_render_.setArg(a++, buf_["bvh_tris"]);
-  k_render_.setArg(a++, buf_["triangles"]);
-  k_render_.setArg(a++, buf_["vertices"]);
-  k_render_.setArg(a++, buf_["materials"]);
-  k_render_.setArg(a++, buf_["textures"]);
-  k_render_.setArg(a++, buf_["texels"]);
-  k_render_.setArg(a++, buf_["srgb_lut"]);
-  k_render_.setArg(a++, lights_buf_);
-  k_render_.setArg(a++, buf_["emitters"]);
+  int a = set_scene_args(k_render_);
   k_render_.setArg(a++, sizeof(DevCamera), &dev_camera_);
   int frame_arg = a;
   k_render_.setArg(a++, sizeof(DevFrame), &fr);
@@ -282,10 +290,7 @@ void Renderer::render_frame(bool count_rays) {
   k_render_.setArg(a++, comp_);
   k_render_.setArg(a++, ctx_.status_buffer());
   k_render_.setArg(a++, raycounts_);
-  if (variant_.spmm) {
-    k_render_.setArg(a++, spmm_desc_buf_);
-    for (cl::Memory& t : spmm_tables_) k_render_.setArg(a++, t);
-  }
+  if (variant_.spmm) set_spmm_table_args(k_render_, a);
 
   // Launch in slices so no single enqueue runs long on display GPUs (watchdogs); the global
   // offset stays zero (PoCL compiles a new version per offset) and the slice start travels in

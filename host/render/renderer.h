@@ -104,14 +104,14 @@ class Renderer {
   void upload_camera();
   void build_program();
   DevFrame frame_params() const;  // the frame's kernel parameters (DevFrame)
+  int set_scene_args(cl::Kernel& k);  // SceneBuffers arguments 0..; returns the next index
+  int set_spmm_table_args(cl::Kernel& k, int a);
   spmm::PackOptions spmm_pack_options() const;
   void upload_spmm(bool only_changed, std::vector<std::string>* uploaded);
   // Wavefront pipeline (host/render/wavefront.cpp)
   void wf_build_program();
   void wf_alloc();
   void wf_render_frame(bool count_rays);
-  int wf_set_scene_args(cl::Kernel& k);
-  int wf_set_spmm_tables(cl::Kernel& k, int a);
 
   clx::Context& ctx_;
   Scene scene_;

@@ -92,21 +92,6 @@ void Renderer::wf_alloc() {
   wf_.terms = ctx_.alloc("wf_terms", sp ? size_t(wf_.pair_cap) * sizeof(float4) : 0);
 }
 
-int Renderer::wf_set_scene_args(cl::Kernel& k) {
-  int a = 0;
-  for (const char* n : {"bvh_nodes", "bvh_tris", "triangles", "vertices", "materials", "textures", "texels", "srgb_lut"})
-    k.setArg(a++, buf_[n]);
-  k.setArg(a++, lights_buf_);
-  k.setArg(a++, buf_["emitters"]);
-  if (variant_.spmm) k.setArg(a++, spmm_desc_buf_);
-  return a;
-}
-
-int Renderer::wf_set_spmm_tables(cl::Kernel& k, int a) {
-  for (cl::Memory& t : spmm_tables_) k.setArg(a++, t);
-  return a;
-}
-
 void Renderer::wf_render_frame(bool count_rays) {
   double t0 = now_ms();
   DevFrame fr = frame_params();
@@ -124,7 +109,7 @@ void Renderer::wf_render_frame(bool count_rays) {
   cl::Kernel& ks = wf_.k.at("wf_shade");
   cl::Kernel& ko = wf_.k.at("wf_occlusion");
   cl::Kernel& ka = wf_.k.at("wf_accumulate");
-  const int si = wf_set_scene_args(ki), ss = wf_set_scene_args(ks), so = wf_set_scene_args(ko);
+  const int si = set_scene_args(ki), ss = set_scene_args(ks), so = set_scene_args(ko);
   const bool residual = variant_.spmm && variant_.residual;
 
   for (uint32_t first = 0; first < num_pixels_; first += wf_.tile) {
@@ -177,7 +162,7 @@ void Renderer::wf_render_frame(bool count_rays) {
         kt.setArg(a++, wf_.shades);
         kt.setArg(a++, wf_.spmm_shades);
         kt.setArg(a++, wf_.recs);
-        wf_set_spmm_tables(kt, a);
+        set_spmm_table_args(kt, a);
         launch("wf_spmm_texel", nsh);
         if (residual) {
           cl::Kernel& kv = wf_.k.at("wf_spmm_view");
@@ -186,7 +171,7 @@ void Renderer::wf_render_frame(bool count_rays) {
           kv.setArg(a++, sizeof(DevFrame), &fr);
           kv.setArg(a++, nsh);
           kv.setArg(a++, wf_.recs);
-          wf_set_spmm_tables(kv, a);
+          set_spmm_table_args(kv, a);
           launch("wf_spmm_view", nsh);
         }
         cl::Kernel& ke = wf_.k.at("wf_spmm_expand");
@@ -202,7 +187,7 @@ void Renderer::wf_render_frame(bool count_rays) {
         ke.setArg(a++, wf_.pairs);
         ke.setArg(a++, wf_.counters);
         ke.setArg(a++, wf_.terms);
-        wf_set_spmm_tables(ke, a);
+        set_spmm_table_args(ke, a);
         launch("wf_spmm_expand", nsq);
         q.enqueueReadBuffer(wf_.counters, CL_TRUE, 0, WFC_WORDS * sizeof(uint32_t), c.data());
         for (size_t seg = 0; seg < wf_.models.size(); ++seg) {
@@ -222,7 +207,7 @@ void Renderer::wf_render_frame(bool count_rays) {
           kb.setArg(a++, uint32_t(seg * wf_.pair_cap));
           kb.setArg(a++, wf_.maxf);
           kb.setArg(a++, wf_.terms);
-          wf_set_spmm_tables(kb, a);
+          set_spmm_table_args(kb, a);
           launch(name, np);
         }
         if (residual) {
@@ -235,7 +220,7 @@ void Renderer::wf_render_frame(bool count_rays) {
           kr.setArg(a++, wf_.spmm_queries);
           kr.setArg(a++, wf_.shades);
           kr.setArg(a++, wf_.recs);
-          wf_set_spmm_tables(kr, a);
+          set_spmm_table_args(kr, a);
           launch("wf_residual", nsq);
         }
         cl::Kernel& ku = wf_.k.at("wf_spmm_sum");

@@ -37,19 +37,9 @@ int material_index(const Scene& s, const std::string& target, const std::string&
 Scene sphere_scene() {
   Scene s;
   s.source = "<report sphere scene>";
-  auto add_material = [&](const std::string& name, glm::vec3 albedo, glm::vec3 emission) {
-    Material m;
-    m.name = name;
-    m.base_color = albedo;
-    m.emission = emission;
-    m.metallic = 0.0f;
-    m.roughness = 1.0f;
-    s.materials.push_back(m);
-    return uint32_t(s.materials.size() - 1);
-  };
-  const uint32_t floor_m = add_material("floor", glm::vec3(0.5f), glm::vec3(0.0f));
-  const uint32_t sphere_m = add_material("sphere", glm::vec3(0.73f), glm::vec3(0.0f));
-  const uint32_t light_m = add_material("light", glm::vec3(0.78f), glm::vec3(20.0f));
+  const uint32_t floor_m = s.add_material("floor", glm::vec3(0.5f), glm::vec3(0.0f));
+  const uint32_t sphere_m = s.add_material("sphere", glm::vec3(0.73f), glm::vec3(0.0f));
+  const uint32_t light_m = s.add_material("light", glm::vec3(0.78f), glm::vec3(20.0f));
   s.node_names = {"floor", "sphere", "light"};
   auto quad = [&](glm::vec3 p0, glm::vec3 p1, glm::vec3 p2, glm::vec3 p3, uint32_t mat, uint32_t node) {
     // p0..p3 counter-clockwise seen from the side the normal points to

@@ -50,14 +50,7 @@ struct Builder {
     }
   }
   uint32_t material(const std::string& name, glm::vec3 albedo, glm::vec3 emission = glm::vec3(0.0f)) {
-    Material m;
-    m.name = name;
-    m.base_color = albedo;
-    m.emission = emission;
-    m.metallic = 0.0f;
-    m.roughness = 1.0f;
-    s.materials.push_back(m);
-    return uint32_t(s.materials.size() - 1);
+    return s.add_material(name, albedo, emission);
   }
   uint32_t node(const std::string& name) {
     s.node_names.push_back(name);

@@ -7,6 +7,17 @@
 
 namespace spmmrt {
 
+uint32_t Scene::add_material(const std::string& name, glm::vec3 albedo, glm::vec3 emission) {
+  Material m;
+  m.name = name;
+  m.base_color = albedo;
+  m.emission = emission;
+  m.metallic = 0.0f;
+  m.roughness = 1.0f;
+  materials.push_back(m);
+  return uint32_t(materials.size() - 1);
+}
+
 void Scene::compute_bounds() {
   if (positions.empty()) {
     bounds_min = bounds_max = glm::vec3(0.0f);

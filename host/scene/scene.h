@@ -88,6 +88,9 @@ struct Scene {
 
   glm::vec3 bounds_min{0.0f}, bounds_max{0.0f};
   void compute_bounds();
+  // Appends a plain (Lambertian, rough, non-metal) material; returns its index. Used by the
+  // procedural scenes (built-in, benchmark and report scenes, tests).
+  uint32_t add_material(const std::string& name, glm::vec3 albedo, glm::vec3 emission = glm::vec3(0.0f));
 };
 
 struct LoadOptions {

@@ -44,6 +44,73 @@ SPMM_FN int bvh_tri_test(const SPMM_GLOBAL BvhTri* tris, uint t, const RayShear*
                           vh);
 }
 
+/* Leaf triangles first .. first + count - 1 against the ray, keeping the closest: a triangle
+ * replaces the current best only when strictly closer (the accept order of every traversal).
+ * Shrinks *tmax and updates *best, *bu, *bv. Shared by both layouts. */
+SPMM_FN void bvh_leaf_closest(const SPMM_GLOBAL BvhTri* tris, uint first, uint count, const RayShear* sh, V3 o,
+                              real tmin, real* tmax, uint* best, real* bu, real* bv) {
+  for (uint i = first; i < first + count; ++i) {
+    real th, uh, vh;
+    if (bvh_tri_test(tris, i, sh, o, tmin, *tmax, &th, &uh, &vh)) {
+      *tmax = th;
+      *bu = uh;
+      *bv = vh;
+      *best = i;
+    }
+  }
+}
+
+/* 1 when any leaf triangle first .. first + count - 1 is hit in (tmin, tmax). */
+SPMM_FN int bvh_leaf_any(const SPMM_GLOBAL BvhTri* tris, uint first, uint count, const RayShear* sh, V3 o,
+                         real tmin, real tmax) {
+  for (uint i = first; i < first + count; ++i) {
+    real th, uh, vh;
+    if (bvh_tri_test(tris, i, sh, o, tmin, tmax, &th, &uh, &vh)) return 1;
+  }
+  return 0;
+}
+
+/* The closest-hit result of a traversal (both layouts): *hit and the return value. */
+SPMM_FN int bvh_closest_result(const SPMM_GLOBAL BvhTri* tris, uint best, real tmax, real bu, real bv,
+                               real ray_tmax, int flags, Hit* hit) {
+  if (best != BVH_INVALID) {
+    hit->t = tmax;
+    hit->u = bu;
+    hit->v = bv;
+    hit->prim = m_as_uint(tris[best].v0.w);
+    return flags | 1;
+  }
+  hit->t = ray_tmax;
+  hit->u = (real)0;
+  hit->v = (real)0;
+  hit->prim = HIT_NONE;
+  return flags;
+}
+
+/* BVH2 step after a node's boxes were tested: continue with the nearer hit child, push the
+ * farther one, or pop. Returns 0 when the traversal is over. */
+SPMM_FN int bvh2_next(int hl, int hr, real tl, real tr, uint cl, uint cr, uint* stack, int* sp, uint* node,
+                      int* flags) {
+  if (hl && hr) {
+    uint nearc = cl, farc = cr;
+    if (tr < tl) {
+      nearc = cr;
+      farc = cl;
+    }
+    if (*sp < BVH_STACK_SIZE) stack[(*sp)++] = farc;
+    else *flags |= BVH_STACK_OVERFLOW;
+    *node = nearc;
+  } else if (hl) {
+    *node = cl;
+  } else if (hr) {
+    *node = cr;
+  } else {
+    if (*sp == 0) return 0;
+    *node = stack[--(*sp)];
+  }
+  return 1;
+}
+
 /* Closest hit in (ray.tmin, ray.tmax). Returns (1 if hit) | (BVH_STACK_OVERFLOW if the stack
  * overflowed). On a hit, *hit holds t, u, v and the original triangle id; otherwise
  * hit->prim = HIT_NONE and hit->t = ray.tmax. Ordered traversal: the nearer child first, the
@@ -68,67 +135,21 @@ SPMM_FN int bvh_closest(const SPMM_GLOBAL BvhNode2* nodes, const SPMM_GLOBAL Bvh
     uint cl = m_as_uint(n.lmin.w), nl = m_as_uint(n.lmax.w);
     uint cr = m_as_uint(n.rmin.w), nr = m_as_uint(n.rmax.w);
     if (hl && nl > 0u) {
-      for (uint i = cl; i < cl + nl; ++i) {
-        real th, uh, vh;
-        if (bvh_tri_test(tris, i, &sh, ray.o, ray.tmin, tmax, &th, &uh, &vh)) {
-          tmax = th;
-          tcull = th * SPMM_BOX_CULL_SCALE;
-          bu = uh;
-          bv = vh;
-          best = i;
-        }
-      }
+      bvh_leaf_closest(tris, cl, nl, &sh, ray.o, ray.tmin, &tmax, &best, &bu, &bv);
+      tcull = tmax * SPMM_BOX_CULL_SCALE;
       hl = 0;
     }
     if (hr && nr > 0u) {
-      for (uint i = cr; i < cr + nr; ++i) {
-        real th, uh, vh;
-        if (bvh_tri_test(tris, i, &sh, ray.o, ray.tmin, tmax, &th, &uh, &vh)) {
-          tmax = th;
-          tcull = th * SPMM_BOX_CULL_SCALE;
-          bu = uh;
-          bv = vh;
-          best = i;
-        }
-      }
+      bvh_leaf_closest(tris, cr, nr, &sh, ray.o, ray.tmin, &tmax, &best, &bu, &bv);
+      tcull = tmax * SPMM_BOX_CULL_SCALE;
       hr = 0;
     }
     /* A box entered beyond the (possibly shrunk) closest hit cannot hold a closer one. */
     hl = hl && tl <= tcull;
     hr = hr && tr <= tcull;
-    if (hl && hr) {
-      uint nearc = cl, farc = cr;
-      if (tr < tl) {
-        nearc = cr;
-        farc = cl;
-      }
-      if (sp < BVH_STACK_SIZE) {
-        stack[sp++] = farc;
-      } else {
-        flags |= BVH_STACK_OVERFLOW;
-      }
-      node = nearc;
-    } else if (hl) {
-      node = cl;
-    } else if (hr) {
-      node = cr;
-    } else {
-      if (sp == 0) break;
-      node = stack[--sp];
-    }
+    if (!bvh2_next(hl, hr, tl, tr, cl, cr, stack, &sp, &node, &flags)) break;
   }
-  if (best != BVH_INVALID) {
-    hit->t = tmax;
-    hit->u = bu;
-    hit->v = bv;
-    hit->prim = m_as_uint(tris[best].v0.w);
-    return flags | 1;
-  }
-  hit->t = ray.tmax;
-  hit->u = (real)0;
-  hit->v = (real)0;
-  hit->prim = HIT_NONE;
-  return flags;
+  return bvh_closest_result(tris, best, tmax, bu, bv, ray.tmax, flags, hit);
 }
 
 /* Any hit in (ray.tmin, ray.tmax): returns (1 if occluded) | BVH_STACK_OVERFLOW flag. Exits at
@@ -150,39 +171,14 @@ SPMM_FN int bvh_occluded(const SPMM_GLOBAL BvhNode2* nodes, const SPMM_GLOBAL Bv
     uint cl = m_as_uint(n.lmin.w), nl = m_as_uint(n.lmax.w);
     uint cr = m_as_uint(n.rmin.w), nr = m_as_uint(n.rmax.w);
     if (hl && nl > 0u) {
-      for (uint i = cl; i < cl + nl; ++i) {
-        real th, uh, vh;
-        if (bvh_tri_test(tris, i, &sh, ray.o, ray.tmin, ray.tmax, &th, &uh, &vh)) return flags | 1;
-      }
+      if (bvh_leaf_any(tris, cl, nl, &sh, ray.o, ray.tmin, ray.tmax)) return flags | 1;
       hl = 0;
     }
     if (hr && nr > 0u) {
-      for (uint i = cr; i < cr + nr; ++i) {
-        real th, uh, vh;
-        if (bvh_tri_test(tris, i, &sh, ray.o, ray.tmin, ray.tmax, &th, &uh, &vh)) return flags | 1;
-      }
+      if (bvh_leaf_any(tris, cr, nr, &sh, ray.o, ray.tmin, ray.tmax)) return flags | 1;
       hr = 0;
     }
-    if (hl && hr) {
-      uint nearc = cl, farc = cr;
-      if (tr < tl) {
-        nearc = cr;
-        farc = cl;
-      }
-      if (sp < BVH_STACK_SIZE) {
-        stack[sp++] = farc;
-      } else {
-        flags |= BVH_STACK_OVERFLOW;
-      }
-      node = nearc;
-    } else if (hl) {
-      node = cl;
-    } else if (hr) {
-      node = cr;
-    } else {
-      if (sp == 0) break;
-      node = stack[--sp];
-    }
+    if (!bvh2_next(hl, hr, tl, tr, cl, cr, stack, &sp, &node, &flags)) break;
   }
   return flags;
 }

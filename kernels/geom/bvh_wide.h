@@ -140,16 +140,8 @@ SPMM_FN int bvh8_closest(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL Bv
       if (!hm[k]) continue;
       uint cnt = n->count[k], ch = n->child[k];
       if (cnt > 0u) {
-        for (uint i = ch; i < ch + cnt; ++i) {
-          real th, uh, vh;
-          if (bvh_tri_test(tris, i, &sh, ray.o, ray.tmin, tmax, &th, &uh, &vh)) {
-            tmax = th;
-            tcull = (float)(th * SPMM_BOX_CULL_SCALE);
-            bu = uh;
-            bv = vh;
-            best = i;
-          }
-        }
+        bvh_leaf_closest(tris, ch, cnt, &sh, ray.o, ray.tmin, &tmax, &best, &bu, &bv);
+        tcull = (float)(tmax * SPMM_BOX_CULL_SCALE);
       } else {
         /* Insertion sort, descending t (nearest last). */
         int j = nc++;
@@ -192,18 +184,7 @@ SPMM_FN int bvh8_closest(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL Bv
     }
     if (!found) break;
   }
-  if (best != BVH_INVALID) {
-    hit->t = tmax;
-    hit->u = bu;
-    hit->v = bv;
-    hit->prim = m_as_uint(tris[best].v0.w);
-    return flags | 1;
-  }
-  hit->t = ray.tmax;
-  hit->u = (real)0;
-  hit->v = (real)0;
-  hit->prim = HIT_NONE;
-  return flags;
+  return bvh_closest_result(tris, best, tmax, bu, bv, ray.tmax, flags, hit);
 }
 
 /* Any hit in (tmin, tmax), same contract as bvh_occluded. No sorting: occlusion only needs some
@@ -227,11 +208,7 @@ SPMM_FN int bvh8_occluded(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL B
       if (!hm[k]) continue;
       uint cnt = n->count[k], ch = n->child[k];
       if (cnt > 0u) {
-        for (uint i = ch; i < ch + cnt; ++i) {
-          real th, uh, vh;
-          if (bvh_tri_test(tris, i, &sh, ray.o, ray.tmin, ray.tmax, &th, &uh, &vh))
-            return flags | 1;
-        }
+        if (bvh_leaf_any(tris, ch, cnt, &sh, ray.o, ray.tmin, ray.tmax)) return flags | 1;
       } else if (sp < BVH8_STACK_SIZE) {
         stack[sp++] = ch;
       } else {

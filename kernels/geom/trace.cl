@@ -5,46 +5,28 @@
  * BVH_STACK_OVERFLOW). */
 #include "geom/bvh.h" /* kernels root: also found with -I kernels by string-built programs */
 
-__kernel void trace_closest(__global const BvhNode2* nodes, __global const BvhTri* tris,
-                               __global const float4* rays, __global float4* hits,
-                               __global uint* flags, uint n) {
-  uint i = get_global_id(0);
-  if (i >= n) return;
-  float4 a = rays[2 * i], b = rays[2 * i + 1];
-  Ray r = ray_make(v3(a.x, a.y, a.z), v3(b.x, b.y, b.z), a.w, b.w);
-  Hit h;
-  int rc = bvh_closest(nodes, tris, r, &h);
-  hits[i] = (float4)(h.t, h.u, h.v, as_float(h.prim));
-  flags[i] = (uint)rc;
-}
+/* The two batch kernels of one layout: PREFIX##closest and PREFIX##occluded. */
+#define SPMM_TRACE_KERNELS(PREFIX, NODE, CLOSEST, OCCLUDED)                                    \
+  __kernel void PREFIX##closest(__global const NODE* nodes, __global const BvhTri* tris,        \
+                                __global const float4* rays, __global float4* hits,            \
+                                __global uint* flags, uint n) {                                \
+    uint i = get_global_id(0);                                                                 \
+    if (i >= n) return;                                                                        \
+    float4 a = rays[2 * i], b = rays[2 * i + 1];                                               \
+    Ray r = ray_make(v3(a.x, a.y, a.z), v3(b.x, b.y, b.z), a.w, b.w);                          \
+    Hit h;                                                                                     \
+    int rc = CLOSEST(nodes, tris, r, &h);                                                      \
+    hits[i] = (float4)(h.t, h.u, h.v, as_float(h.prim));                                       \
+    flags[i] = (uint)rc;                                                                       \
+  }                                                                                            \
+  __kernel void PREFIX##occluded(__global const NODE* nodes, __global const BvhTri* tris,       \
+                                 __global const float4* rays, __global uint* flags, uint n) {  \
+    uint i = get_global_id(0);                                                                 \
+    if (i >= n) return;                                                                        \
+    float4 a = rays[2 * i], b = rays[2 * i + 1];                                               \
+    Ray r = ray_make(v3(a.x, a.y, a.z), v3(b.x, b.y, b.z), a.w, b.w);                          \
+    flags[i] = (uint)OCCLUDED(nodes, tris, r);                                                 \
+  }
 
-__kernel void trace_occluded(__global const BvhNode2* nodes, __global const BvhTri* tris,
-                                __global const float4* rays, __global uint* flags, uint n) {
-  uint i = get_global_id(0);
-  if (i >= n) return;
-  float4 a = rays[2 * i], b = rays[2 * i + 1];
-  Ray r = ray_make(v3(a.x, a.y, a.z), v3(b.x, b.y, b.z), a.w, b.w);
-  flags[i] = (uint)bvh_occluded(nodes, tris, r);
-}
-
-__kernel void trace8_closest(__global const BvhNode8* nodes, __global const BvhTri* tris,
-                                __global const float4* rays, __global float4* hits,
-                                __global uint* flags, uint n) {
-  uint i = get_global_id(0);
-  if (i >= n) return;
-  float4 a = rays[2 * i], b = rays[2 * i + 1];
-  Ray r = ray_make(v3(a.x, a.y, a.z), v3(b.x, b.y, b.z), a.w, b.w);
-  Hit h;
-  int rc = bvh8_closest(nodes, tris, r, &h);
-  hits[i] = (float4)(h.t, h.u, h.v, as_float(h.prim));
-  flags[i] = (uint)rc;
-}
-
-__kernel void trace8_occluded(__global const BvhNode8* nodes, __global const BvhTri* tris,
-                                 __global const float4* rays, __global uint* flags, uint n) {
-  uint i = get_global_id(0);
-  if (i >= n) return;
-  float4 a = rays[2 * i], b = rays[2 * i + 1];
-  Ray r = ray_make(v3(a.x, a.y, a.z), v3(b.x, b.y, b.z), a.w, b.w);
-  flags[i] = (uint)bvh8_occluded(nodes, tris, r);
-}
+SPMM_TRACE_KERNELS(trace_, BvhNode2, bvh_closest, bvh_occluded)
+SPMM_TRACE_KERNELS(trace8_, BvhNode8, bvh8_closest, bvh8_occluded)

@@ -1,16 +1,11 @@
 /* Megakernel: one work-item per pixel runs every stage of pipeline.h for one frame.
  * Entry points stay thin: they fetch ids, gather buffers and call the stage functions. */
-#include "pipeline.h"
+#include "scene_args.h"
 
-__kernel void render_frame(__global const BvhNodeT* bvh_nodes, __global const BvhTri* bvh_tris,
-                           __global const DevTriangle* tris, __global const DevVertex* verts,
-                           __global const DevMaterial* materials, __global const DevTexture* textures,
-                           __global const uint* texels, __global const float* srgb_lut,
-                           __global const DevLight* lights, __global const DevEmitterTri* emitters,
-                           DevCamera cam, DevFrame fr, __global float4* sum, __global float4* comp,
-                           __global uint* status, __global uint* raycounts
+__kernel void render_frame(SCENE_KERNEL_PARAMS, DevCamera cam, DevFrame fr, __global float4* sum,
+                           __global float4* comp, __global uint* status, __global uint* raycounts
 #if HAS_SPMM
-                           , __global const DevSpmmDesc* spmm_descs, SPMM_KERNEL_PARAMS
+                           , SPMM_KERNEL_PARAMS
 #endif
 ) {
 #if HAS_SPMM
@@ -18,20 +13,7 @@ __kernel void render_frame(__global const BvhNodeT* bvh_nodes, __global const Bv
 #endif
   uint pixel = (uint)get_global_id(0) + fr.pixel_offset;
   if (pixel >= fr.width * fr.height) return;
-  SceneBuffers s;
-  s.bvh_nodes = bvh_nodes;
-  s.bvh_tris = bvh_tris;
-  s.tris = tris;
-  s.verts = verts;
-  s.materials = materials;
-  s.textures = textures;
-  s.texels = texels;
-  s.srgb_lut = srgb_lut;
-  s.lights = lights;
-  s.emitters = emitters;
-#if HAS_SPMM
-  s.spmm_descs = spmm_descs;
-#endif
+  SCENE_KERNEL_INIT
   raycounts[pixel] = render_pixel(&s, cam, fr, pixel, sum, comp, status
 #if HAS_SPMM
                                   , SPMM_TABLES

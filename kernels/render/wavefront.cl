@@ -1,36 +1,8 @@
 /* Wavefront kernels (wavefront.h has the stages and the data flow). Entry points stay thin:
  * one work-item per queue entry, `count` = the queue's length (the launch is rounded up to
  * the work-group size). */
+#include "scene_args.h"
 #include "wavefront.h"
-
-#if HAS_SPMM
-#define WF_SCENE_SPMM , __global const DevSpmmDesc* spmm_descs
-#define WF_SCENE_SPMM_INIT s.spmm_descs = spmm_descs;
-#else
-#define WF_SCENE_SPMM
-#define WF_SCENE_SPMM_INIT
-#endif
-
-/* The scene buffers in SceneBuffers order (host: Renderer::wf_set_scene_args). */
-#define WF_SCENE_PARAMS                                                                       \
-  __global const BvhNodeT *bvh_nodes, __global const BvhTri *bvh_tris,                        \
-      __global const DevTriangle *tris, __global const DevVertex *verts,                      \
-      __global const DevMaterial *materials, __global const DevTexture *textures,             \
-      __global const uint *texels, __global const float *srgb_lut,                            \
-      __global const DevLight *lights, __global const DevEmitterTri *emitters WF_SCENE_SPMM
-#define WF_SCENE_INIT                                                                         \
-  SceneBuffers s;                                                                             \
-  s.bvh_nodes = bvh_nodes;                                                                    \
-  s.bvh_tris = bvh_tris;                                                                      \
-  s.tris = tris;                                                                              \
-  s.verts = verts;                                                                            \
-  s.materials = materials;                                                                    \
-  s.textures = textures;                                                                      \
-  s.texels = texels;                                                                          \
-  s.srgb_lut = srgb_lut;                                                                      \
-  s.lights = lights;                                                                          \
-  s.emitters = emitters;                                                                      \
-  WF_SCENE_SPMM_INIT
 
 __kernel void wf_generate(DevCamera cam, DevFrame fr, uint count, __global WfPath* paths) {
   uint i = (uint)get_global_id(0);
@@ -38,17 +10,17 @@ __kernel void wf_generate(DevCamera cam, DevFrame fr, uint count, __global WfPat
   paths[i] = wf_stage_generate(cam, fr, fr.pixel_offset + i);
 }
 
-__kernel void wf_intersect(WF_SCENE_PARAMS, uint count, __global const WfPath* paths, __global float4* hits,
+__kernel void wf_intersect(SCENE_KERNEL_PARAMS, uint count, __global const WfPath* paths, __global float4* hits,
                            __global uint* status) {
   uint i = (uint)get_global_id(0);
   if (i >= count) return;
-  WF_SCENE_INIT
+  SCENE_KERNEL_INIT
   hits[i] = wf_stage_intersect(&s, paths[i], status);
 }
 
 /* Shade: each work-item fills a WfShadeOut; the work-group then reserves queue space with one
  * global atomic per queue (local counts first) and writes its records. */
-__kernel void wf_shade(WF_SCENE_PARAMS, DevFrame fr, uint depth, uint count, __global const WfPath* paths,
+__kernel void wf_shade(SCENE_KERNEL_PARAMS, DevFrame fr, uint depth, uint count, __global const WfPath* paths,
                        __global const float4* hits, __global WfPath* next_paths, __global WfShade* shades,
                        __global WfQuery* queries, __global uint* spmm_shades, __global uint* spmm_queries,
                        __global uint* counters, __global float4* sum, __global float4* comp,
@@ -64,7 +36,7 @@ __kernel void wf_shade(WF_SCENE_PARAMS, DevFrame fr, uint depth, uint count, __g
   o.has_path = o.has_shade = o.is_spmm = 0;
   o.nq = 0u;
   if (i < count) {
-    WF_SCENE_INIT
+    SCENE_KERNEL_INIT
     wf_stage_shade(&s, fr, depth, paths[i], hits[i], sum, comp, status, &o);
   }
   uint op = o.has_path ? atomic_inc(&l_cnt[WFC_PATHS]) : 0u;
@@ -89,7 +61,7 @@ __kernel void wf_shade(WF_SCENE_PARAMS, DevFrame fr, uint depth, uint count, __g
 }
 
 /* Ray counts per kind are reduced in local memory first: one global atomic per work-group. */
-__kernel void wf_occlusion(WF_SCENE_PARAMS, uint count, __global WfQuery* queries, __global uint* counters,
+__kernel void wf_occlusion(SCENE_KERNEL_PARAMS, uint count, __global WfQuery* queries, __global uint* counters,
                            __global uint* status) {
   __local uint n[2];
   uint i = (uint)get_global_id(0);
@@ -97,7 +69,7 @@ __kernel void wf_occlusion(WF_SCENE_PARAMS, uint count, __global WfQuery* querie
   barrier(CLK_LOCAL_MEM_FENCE);
   uint kind = 0u;
   if (i < count) {
-    WF_SCENE_INIT
+    SCENE_KERNEL_INIT
     kind = wf_stage_occlusion(&s, queries, i, status);
   }
   if (kind != 0u) atomic_inc(&n[kind - 1u]);

@@ -212,8 +212,10 @@ TEST(Context, BinaryDiskCacheAndCorruption) {
   std::printf("basic.cl binary cache: cold %.1f ms, disk %.1f ms\n", cold.ms, disk.ms);
 }
 
-// Cold / cached compile times of the real megakernel (numbers for the report; no timed
-// assertion). Skipped, with the log printed, while the kernel does not build.
+// Cold / cached compile times of the real megakernel (numbers for docs/PERFORMANCE.md).
+// Disabled because it is a measurement: it times compiles (machine- and load-dependent, no
+// timed assertion; a cold compile costs seconds of every CI run). Skipped, with the log
+// printed, while the kernel does not build.
 // Run with: test_cl_context --gtest_also_run_disabled_tests --gtest_filter='*CompileTimes*'
 TEST(Context, DISABLED_MegakernelCompileTimes) {
   const std::string n = nonce();

@@ -12,12 +12,7 @@
 namespace spmmrt::testing {
 
 inline int add_material(Scene& s, const std::string& name, glm::vec3 albedo, glm::vec3 emission = glm::vec3(0)) {
-  Material m;
-  m.name = name;
-  m.base_color = albedo;
-  m.emission = emission;
-  s.materials.push_back(m);
-  return int(s.materials.size()) - 1;
+  return int(s.add_material(name, albedo, emission));
 }
 
 // Adds a planar polygon (a fan from vertex 0) with flat normal; winding sets the facing.

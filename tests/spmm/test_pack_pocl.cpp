@@ -286,7 +286,9 @@ TEST_F(SpmmDevice, SlotWeightsGridAndHemicube) {
   }
 }
 
-// Throughput on this device (printed, not asserted): run with --gtest_also_run_disabled_tests.
+// Throughput on this device. Disabled because it is a measurement, not a test: it prints
+// evaluations per second and asserts nothing (timings are never assertions here). Run with
+// --gtest_also_run_disabled_tests.
 TEST_F(SpmmDevice, DISABLED_Throughput) {
   Material a = oracle::make_material(256, 256, 32, 4, 6, {}, 55);
   const size_t n = 1 << 18;
