@@ -12,8 +12,13 @@ using namespace spmmrt;
 
 int main(int argc, char** argv) {
   CLI::App app{"spmmrt BVH build benchmark"};
+  std::vector<std::string> scenes;
   std::string bunny = std::string(SPMMRT_SHARED_SCENES) + "/stanford-bunny/stanford-bunny.gltf";
   int nu = 1024, nv = 512, threads = 2, max_leaf = 4, bins = 16, reps = 3;
+  BvhBuildOptions defaults;
+  int merge_leaf = defaults.merge_leaf;
+  double merge_ratio = defaults.merge_ratio;
+  std::string layout = "wide8";
   app.add_option("--gltf", bunny, "glTF scene to build (default: the shared bunny)");
   app.add_option("--nu", nu, "synthetic sphere segments around");
   app.add_option("--nv", nv, "synthetic sphere rings");
@@ -21,17 +26,26 @@ int main(int argc, char** argv) {
   app.add_option("--max-leaf", max_leaf, "max triangles per leaf");
   app.add_option("--bins", bins, "SAH bins");
   app.add_option("--reps", reps, "builds per mesh (best time reported)");
+  app.add_option("--layout", layout, "device layout: wide8 (CPU) or bvh2 (GPU)")
+      ->check(CLI::IsMember({"wide8", "bvh2"}));
+  app.add_option("--merge-leaf", merge_leaf, "Wide8: merge subtrees of at most this many triangles");
+  app.add_option("--merge-ratio", merge_ratio, "Wide8: merge only where count <= ratio x subtree SAH");
+  app.add_option("--scene", scenes, "extra glTF scenes to build");
   CLI11_PARSE(app, argc, argv);
   try {
     std::vector<perf::TriMesh> meshes;
     meshes.push_back(perf::load_gltf_triangles(bunny));
     meshes.push_back(perf::make_bumpy_sphere(nu, nv));
+    for (const std::string& g : scenes) meshes.push_back(perf::load_gltf_triangles(g));
     nlohmann::json out = nlohmann::json::array();
     for (const perf::TriMesh& m : meshes) {
       BvhBuildOptions o;
       o.threads = threads;
       o.max_leaf = max_leaf;
       o.bins = bins;
+      o.layout = layout == "bvh2" ? BvhLayout::Bvh2 : BvhLayout::Wide8;
+      o.merge_leaf = merge_leaf;
+      o.merge_ratio = merge_ratio;
       BvhData best;
       for (int r = 0; r < reps; ++r) {
         BvhData b = build_bvh(m.pos, m.tri, o);
@@ -44,7 +58,10 @@ int main(int argc, char** argv) {
                      {"bins", bins},
                      {"build_ms", best.build_ms},
                      {"mtris_per_s", m.tri.size() / (best.build_ms * 1e3)},
-                     {"nodes", best.nodes.size()},
+                     {"layout", layout},
+                     {"merge_leaf", merge_leaf},
+                     {"merge_ratio", merge_ratio},
+                     {"nodes", best.nodes.size() + best.nodes8.size()},
                      {"leaves", best.leaves},
                      {"depth", best.depth},
                      {"bytes", best.bytes()},

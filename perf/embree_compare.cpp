@@ -34,10 +34,11 @@ struct EmbreeScene {
   double build_ms = 0;
 };
 
-EmbreeScene embree_build(const perf::TriMesh& m, int threads) {
+// Builds the scene on device dev (a new device with `threads` threads when dev is null).
+EmbreeScene embree_build(const perf::TriMesh& m, int threads, RTCDevice dev = nullptr) {
   EmbreeScene e;
   std::string cfg = "threads=" + std::to_string(threads);
-  e.dev = rtcNewDevice(cfg.c_str());
+  e.dev = dev ? dev : rtcNewDevice(cfg.c_str());
   if (!e.dev) throw std::runtime_error("rtcNewDevice failed");
   double t0 = perf::now_ms();
   e.scene = rtcNewScene(e.dev);
@@ -225,10 +226,9 @@ struct ClTracer {
   std::string device_name;
   double build_ms = 0;
   bool wide = false;
-  int reps = 3;
   static constexpr size_t kLocal = 64;
 
-  void init(const BvhData& b) {
+  void init(const BvhData& b, const std::string& extra_opts = "") {
     std::vector<cl::Platform> plats;
     cl::Platform::get(&plats);
     for (auto& p : plats) {
@@ -244,7 +244,7 @@ struct ClTracer {
     std::stringstream ss;
     ss << f.rdbuf();
     prog = cl::Program(ctx, ss.str());
-    std::string opts = "-cl-std=CL1.2 -I " SPMMRT_SOURCE_DIR "/kernels";
+    std::string opts = "-cl-std=CL1.2 -I " SPMMRT_SOURCE_DIR "/kernels " + extra_opts;
     double t0 = perf::now_ms();
     try {
       prog.build({dev}, opts.c_str());
@@ -264,39 +264,54 @@ struct ClTracer {
                       const_cast<BvhTri*>(b.tris.data()));
   }
 
-  // One launch over all rays (after one untimed warm-up launch of the same shape).
-  double trace(const std::vector<float4>& rays, bool occlusion, Hits* h) {
-    cl_uint n = cl_uint(rays.size() / 2);
-    cl::Buffer rb(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, rays.size() * sizeof(float4),
-                  const_cast<float4*>(rays.data()));
-    cl::Buffer out(ctx, CL_MEM_WRITE_ONLY, size_t(n) * (occlusion ? 4 : 16));
-    cl::Buffer flags(ctx, CL_MEM_WRITE_ONLY, size_t(n) * 4);
+  // One traced batch: the kernel with its buffers, launched once untimed when prepared (PoCL
+  // compiles per launch shape), then timed launch by launch so that all tracers of a run can
+  // be interleaved rep by rep (the machines are shared: a slow phase then hits all of them).
+  struct Job {
+    cl::Kernel k;
+    cl::Buffer rb, out, flags;
+    size_t global = 0;
+    cl_uint n = 0;
+    bool occlusion = false;
+    double best_ms = 1e30;
+  };
+  Job prepare(const std::vector<float4>& rays, bool occlusion) {
+    Job j;
+    j.n = cl_uint(rays.size() / 2);
+    j.occlusion = occlusion;
+    j.rb = cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, rays.size() * sizeof(float4),
+                      const_cast<float4*>(rays.data()));
+    j.out = cl::Buffer(ctx, CL_MEM_WRITE_ONLY, size_t(j.n) * (occlusion ? 4 : 16));
+    j.flags = cl::Buffer(ctx, CL_MEM_WRITE_ONLY, size_t(j.n) * 4);
     std::string kname = std::string(wide ? "trace8_" : "trace_") + (occlusion ? "occluded" : "closest");
-    cl::Kernel k(prog, kname.c_str());
+    j.k = cl::Kernel(prog, kname.c_str());
     int a = 0;
-    k.setArg(a++, nodes); k.setArg(a++, tris); k.setArg(a++, rb);
-    if (!occlusion) k.setArg(a++, out);
-    k.setArg(a++, occlusion ? out : flags); k.setArg(a++, n);
-    size_t global = (n + kLocal - 1) / kLocal * kLocal;
-    q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(global), cl::NDRange(kLocal));
+    j.k.setArg(a++, nodes); j.k.setArg(a++, tris); j.k.setArg(a++, j.rb);
+    if (!occlusion) j.k.setArg(a++, j.out);
+    j.k.setArg(a++, occlusion ? j.out : j.flags); j.k.setArg(a++, j.n);
+    j.global = (j.n + kLocal - 1) / kLocal * kLocal;
+    q.enqueueNDRangeKernel(j.k, cl::NullRange, cl::NDRange(j.global), cl::NDRange(kLocal));
     q.finish();
-    double ms = 1e30;
-    for (int rep = 0; rep < reps; ++rep) {  // best of reps: the machines are shared and noisy
-      double t0 = perf::now_ms();
-      q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(global), cl::NDRange(kLocal));
-      q.finish();
-      ms = std::min(ms, perf::now_ms() - t0);
-    }
-    if (occlusion) {
+    return j;
+  }
+  void time_once(Job& j) {
+    double t0 = perf::now_ms();
+    q.enqueueNDRangeKernel(j.k, cl::NullRange, cl::NDRange(j.global), cl::NDRange(kLocal));
+    q.finish();
+    j.best_ms = std::min(j.best_ms, perf::now_ms() - t0);
+  }
+  void read(Job& j, Hits* h) {
+    const cl_uint n = j.n;
+    if (j.occlusion) {
       std::vector<cl_uint> o(n);
-      q.enqueueReadBuffer(out, CL_TRUE, 0, n * 4, o.data());
+      q.enqueueReadBuffer(j.out, CL_TRUE, 0, n * 4, o.data());
       h->occ.resize(n);
       for (cl_uint i = 0; i < n; ++i) h->occ[i] = uint8_t(o[i] & 1);
     } else {
       std::vector<float4> o(n);
       std::vector<cl_uint> fl(n);
-      q.enqueueReadBuffer(out, CL_TRUE, 0, n * 16, o.data());
-      q.enqueueReadBuffer(flags, CL_TRUE, 0, n * 4, fl.data());
+      q.enqueueReadBuffer(j.out, CL_TRUE, 0, n * 16, o.data());
+      q.enqueueReadBuffer(j.flags, CL_TRUE, 0, n * 4, fl.data());
       h->t.resize(n);
       h->prim.resize(n);
       for (cl_uint i = 0; i < n; ++i) {
@@ -305,7 +320,6 @@ struct ClTracer {
         h->t[i] = h->prim[i] == HIT_NONE ? INFINITY : o[i].x;
       }
     }
-    return ms;
   }
 };
 
@@ -384,7 +398,11 @@ void secondary_rays(const perf::TriMesh& m, const View& f, const std::vector<flo
 int main(int argc, char** argv) {
   CLI::App app{"spmmrt (PoCL) versus Embree 3: build and trace"};
   std::string gltf;
-  int nu = 1024, nv = 512, width = 512, height = 512, threads = 2, max_leaf = 4;
+  int nu = 1024, nv = 512, width = 512, height = 512, threads = 2, max_leaf = 4, merge_leaf = BvhBuildOptions{}.merge_leaf;
+  std::string variant_opts;
+  int build_reps = 3;
+  int variant_merge_leaf = -1;
+  double merge_ratio = BvhBuildOptions{}.merge_ratio, variant_merge_ratio = -1;
   float ao_frac = 0.1f;
   std::vector<std::string> dumps;
   std::string dump_dir;
@@ -397,10 +415,19 @@ int main(int argc, char** argv) {
   app.add_option("--height", height);
   app.add_option("--threads", threads, "Embree / host threads (PoCL: POCL_MAX_PTHREAD_COUNT)");
   app.add_option("--max-leaf", max_leaf);
+  app.add_option("--variant-opts", variant_opts,
+                 "also trace the Wide8 BVH with trace.cl built with these extra options (A/B of a kernel variant, "
+                 "reported as pocl_wide8_variant)");
+  app.add_option("--variant-merge-leaf", variant_merge_leaf,
+                 "also trace a Wide8 BVH built with this merge_leaf (reported as pocl_wide8_variant)");
+  app.add_option("--merge-ratio", merge_ratio, "Wide8: merge only where count <= ratio x subtree SAH cost");
+  app.add_option("--variant-merge-ratio", variant_merge_ratio, "merge_ratio of the variant BVH");
+  app.add_option("--merge-leaf", merge_leaf, "Wide8: merge subtrees of at most this many triangles into a leaf lane");
   app.add_option("--ao-radius", ao_frac, "AO ray length as a fraction of the bounding radius");
   app.add_option("--rays", dumps, "extra ray dump file(s) to trace (see perf_util.h)");
   app.add_option("--dump-rays", dump_dir, "write the generated rays as dumps into this folder");
   app.add_flag("!--no-host", host_ref, "skip the host C++ traversal reference");
+  app.add_option("--build-reps", build_reps, "interleaved builds of the Wide8 BVH and Embree's scene (best reported)");
   app.add_option("--reps", reps, "timed repetitions per tracer and ray kind (best is reported)");
   CLI11_PARSE(app, argc, argv);
   try {
@@ -418,8 +445,27 @@ int main(int argc, char** argv) {
     bo.max_leaf = max_leaf;
     BvhData ours = build_bvh(m.pos, m.tri, bo);
     bo.layout = BvhLayout::Wide8;
+    bo.merge_leaf = merge_leaf;
+    bo.merge_ratio = merge_ratio;
     BvhData ours8 = build_bvh(m.pos, m.tri, bo);
     EmbreeScene emb = embree_build(m, threads);
+    // Build times: ours (Wide8, the CPU layout) and Embree's scene build interleaved, best of
+    // build_reps each (the first builds of a process also pay page faults and thread start-up).
+    double ours8_best = ours8.build_ms, emb_best = emb.build_ms;
+    for (int rep = 1; rep < build_reps; ++rep) {
+      ours8_best = std::min(ours8_best, build_bvh(m.pos, m.tri, bo).build_ms);
+      EmbreeScene again = embree_build(m, threads, emb.dev);
+      emb_best = std::min(emb_best, again.build_ms);
+      rtcReleaseScene(again.scene);
+    }
+    const bool variant_bvh = variant_merge_leaf >= 0 || variant_merge_ratio >= 0;
+    const bool variant = !variant_opts.empty() || variant_bvh;
+    BvhData ours8v;
+    if (variant_bvh) {
+      if (variant_merge_leaf >= 0) bo.merge_leaf = variant_merge_leaf;
+      if (variant_merge_ratio >= 0) bo.merge_ratio = variant_merge_ratio;
+      ours8v = build_bvh(m.pos, m.tri, bo);
+    }
     EmbreeSah esah = embree_builder_sah(emb.dev, m, max_leaf);
     out["build"] = {{"spmmrt_ms", ours.build_ms},
                     {"embree_scene_medium_ms", emb.build_ms},
@@ -430,9 +476,16 @@ int main(int argc, char** argv) {
                     {"spmmrt_bytes_per_triangle", ours.bytes_per_triangle()},
                     {"spmmrt_depth", ours.depth},
                     {"spmmrt_wide8_ms", ours8.build_ms},
+                    {"build_reps", build_reps},
+                    {"spmmrt_wide8_best_ms", ours8_best},
+                    {"embree_scene_medium_best_ms", emb_best},
+                    {"ratio_spmmrt_wide8_over_embree_best", ours8_best / emb_best},
                     {"spmmrt_wide8_bytes_per_triangle", ours8.bytes_per_triangle()},
                     {"spmmrt_wide8_depth", ours8.depth},
-                    {"spmmrt_wide8_sah_cost", ours8.sah_cost}};
+                    {"spmmrt_wide8_sah_cost", ours8.sah_cost},
+                    {"spmmrt_wide8_merge_leaf", merge_leaf}};
+    if (variant_bvh)
+      out["build"]["variant_wide8_bytes_per_triangle"] = ours8v.bytes_per_triangle();
     out["sah"] = {{"spmmrt", ours.sah_cost},
                   {"embree_builder_bvh2", esah.sah},
                   {"ratio_spmmrt_over_embree", ours.sah_cost / esah.sah},
@@ -445,10 +498,10 @@ int main(int argc, char** argv) {
     f.c = 0.5f * (f.lo + f.hi);
     f.radius = 0.5f * glm::length(f.hi - f.lo);
 
-    ClTracer cl, cl8;
-    cl.reps = cl8.reps = reps;
+    ClTracer cl, cl8, cl8v;
     cl.init(ours);
     cl8.init(ours8);
+    if (variant) cl8v.init(variant_bvh ? ours8v : ours8, variant_opts);
     out["opencl_device"] = cl.device_name;
     out["opencl_build_ms"] = cl.build_ms;
 
@@ -486,14 +539,21 @@ int main(int argc, char** argv) {
       size_t n = k.rays.size() / 2;
       Hits he;
       embree_trace(emb, k.rays, k.occlusion, threads, &he);  // warm-up
-      double ems = 1e30;
-      for (int rep = 0; rep < reps; ++rep)
+      // The OpenCL tracers of this run (A, then the variant, if any).
+      std::vector<std::pair<std::string, ClTracer*>> tracers = {{"pocl_bvh2", &cl}, {"pocl_wide8", &cl8}};
+      if (variant) tracers.push_back({"pocl_wide8_variant", &cl8v});
+      std::vector<ClTracer::Job> jobs;
+      for (auto& t : tracers) jobs.push_back(t.second->prepare(k.rays, k.occlusion));
+      Hits hh2, hh8;
+      double ems = 1e30, hms2 = 1e30, hms8 = 1e30;
+      for (int rep = 0; rep < reps; ++rep) {  // interleaved, best of reps for each tracer
         ems = std::min(ems, embree_trace(emb, k.rays, k.occlusion, threads, &he));
-      auto host_best = [&](const BvhData& b, Hits* h) {
-        double ms = 1e30;
-        for (int rep = 0; rep < reps; ++rep) ms = std::min(ms, host_trace(b, k.rays, k.occlusion, threads, h));
-        return ms;
-      };
+        for (size_t t = 0; t < jobs.size(); ++t) tracers[t].second->time_once(jobs[t]);
+        if (host_ref) {
+          hms2 = std::min(hms2, host_trace(ours, k.rays, k.occlusion, threads, &hh2));
+          hms8 = std::min(hms8, host_trace(ours8, k.rays, k.occlusion, threads, &hh8));
+        }
+      }
       size_t ehits = 0;
       for (size_t i = 0; i < n; ++i) ehits += k.occlusion ? he.occ[i] : (he.prim[i] != HIT_NONE);
       json r = {{"kind", k.name},
@@ -514,12 +574,14 @@ int main(int argc, char** argv) {
           r[name]["ratio_over_embree"] = ems / ms;
         }
       };
-      Hits h2, h8, hh2, hh8;
-      report("pocl_bvh2", cl.trace(k.rays, k.occlusion, &h2), h2);
-      report("pocl_wide8", cl8.trace(k.rays, k.occlusion, &h8), h8);
+      for (size_t t = 0; t < jobs.size(); ++t) {
+        Hits h;
+        tracers[t].second->read(jobs[t], &h);
+        report(tracers[t].first, jobs[t].best_ms, h);
+      }
       if (host_ref) {
-        report("host_cpp_bvh2", host_best(ours, &hh2), hh2);
-        report("host_cpp_wide8", host_best(ours8, &hh8), hh8);
+        report("host_cpp_bvh2", hms2, hh2);
+        report("host_cpp_wide8", hms8, hh8);
       }
       jk.push_back(r);
     }

@@ -16,6 +16,7 @@
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <type_traits>
 
 #include "scene/scene.h"
 
@@ -43,140 +44,243 @@ struct Box {
   }
 };
 
-struct Ref {
-  Box box;
-  glm::vec3 c;  // centroid of the box
-  uint32_t id;
+// 4-float SIMD through the GCC/Clang vector extension (SSE on x86-64, NEON on arm64): the
+// binning and partition loops below are bound by these min/max updates.
+typedef float v4 __attribute__((vector_size(16)));
+typedef int i4 __attribute__((vector_size(16)));
+inline v4 vmin(v4 a, v4 b) { return a < b ? a : b; }
+inline v4 vmax(v4 a, v4 b) { return a > b ? a : b; }
+inline v4 vsplat(float x) { return v4{x, x, x, x}; }
+const v4 kPosInf = vsplat(std::numeric_limits<float>::infinity());
+const v4 kNegInf = vsplat(-std::numeric_limits<float>::infinity());
+
+// Box in SIMD form (w lanes ignored).
+struct VBox {
+  v4 lo = kPosInf, hi = kNegInf;
+  void grow(v4 l, v4 h) { lo = vmin(lo, l); hi = vmax(hi, h); }
+  void grow(const VBox& b) { grow(b.lo, b.hi); }
+  // Half the surface area (the SAH only compares ratios); 0 for an empty box.
+  float half_area() const {
+    v4 e = hi - lo;
+    return e[0] >= 0.f ? e[0] * e[1] + e[1] * e[2] + e[2] * e[0] : 0.f;
+  }
 };
 
-struct BNode {
-  Box box;
-  std::unique_ptr<BNode> kid[2];
-  uint32_t start = 0, count = 0;  // leaf range in refs (count > 0 only for leaves)
+// One reference per triangle: its box, the triangle id in hi.w (bits). Centroids are taken as
+// lo + hi (twice the centroid: the factor cancels in the bin mapping). The id lane is masked
+// off before any arithmetic: small ids are subnormal floats, and subnormal operands cost a
+// microcode assist per instruction on x86.
+const i4 kXyzMask = {-1, -1, -1, 0};
+struct alignas(16) Ref {
+  v4 lo, hi_id;
+  uint32_t id() const { uint32_t u; float w = hi_id[3]; std::memcpy(&u, &w, 4); return u; }
+  v4 hi() const { return (v4)((i4)hi_id & kXyzMask); }
+  v4 c2() const { return lo + hi(); }
 };
+
+// Binary build node. Trivial (no initialisers): the pool of 2N - 1 is allocated untouched and
+// every field is written by Builder::build.
+struct BNode {
+  float lo[3], hi[3];   // box
+  uint32_t kid[2];      // child indices in the node pool (inner nodes)
+  uint32_t start, count;  // leaf range in refs (count > 0 only for leaves)
+  uint32_t size;        // triangles in the subtree: refs[start, start + size)
+  float cost;           // SAH cost of the subtree relative to its box (C_trav = C_isect = 1)
+  float area;           // surface area of the box
+  Box box() const {
+    Box b;
+    b.lo = glm::vec3(lo[0], lo[1], lo[2]);
+    b.hi = glm::vec3(hi[0], hi[1], hi[2]);
+    return b;
+  }
+};
+static_assert(std::is_trivially_default_constructible<BNode>::value, "BNode pool is left uninitialised");
 
 // Below this depth the SAH split is used; beyond it object-median splits bound the depth
 // (<= kMedianDepth + log2(N) levels), so the 64-entry traversal stack cannot overflow.
 constexpr int kMedianDepth = 30;
-constexpr size_t kParallelMin = 32768;  // subtrees at least this large may run on a new thread
+constexpr size_t kParallelMin = 4096;  // subtrees at least this large may run on a new thread
+constexpr int kMaxBins = 64;
+
+// Maps twice-centroids to bins along all three axes at once: bin = (c2 - lo) * scale, clamped.
+struct BinMap {
+  v4 lo, scale;
+  int last;
+  i4 bins(v4 c2) const {
+    i4 b = __builtin_convertvector((c2 - lo) * scale, i4);
+    i4 l = {last, last, last, last};
+    return b < l ? b : l;
+  }
+};
 
 struct Builder {
   std::vector<Ref>& refs;
   int max_leaf;
   int bins;
   std::atomic<int> spare_threads;
+  std::unique_ptr<BNode[]> pool;  // 2N - 1 nodes at most
+  std::atomic<uint32_t> used{0};
 
-  std::unique_ptr<BNode> build(uint32_t start, uint32_t count, int depth) {
-    auto node = std::make_unique<BNode>();
-    Box cb;  // centroid bounds
-    for (uint32_t i = start; i < start + count; ++i) {
-      node->box.grow(refs[i].box);
-      cb.grow(refs[i].c);
+  // Builds the subtree over refs[start, start + count) whose box and centroid (lo + hi) box
+  // are given; returns its node index.
+  uint32_t build(uint32_t start, uint32_t count, const VBox& box, const VBox& cbox, int depth) {
+    const uint32_t self = used.fetch_add(1, std::memory_order_relaxed);
+    BNode& node = pool[self];
+    for (int a = 0; a < 3; ++a) {
+      node.lo[a] = box.lo[a];
+      node.hi[a] = box.hi[a];
     }
-    if (count == 1) {
-      node->start = start;
-      node->count = count;
-      return node;
-    }
+    node.kid[0] = node.kid[1] = 0;
+    node.area = 2.f * box.half_area();
+    node.start = start;
+    node.size = count;
+    node.count = 0;
+    auto make_leaf = [&] {
+      node.count = count;
+      node.cost = float(count);
+      return self;
+    };
+    if (count == 1) return make_leaf();
     const float leaf_cost = float(count);  // C_isect * N
     // Best SAH split over all axes (bin boundaries).
     int best_axis = -1, best_split = 0;
     float best_cost = std::numeric_limits<float>::infinity();
+    // Small nodes get fewer bins (at most one per reference, at least 4): the fixed cost of
+    // clearing and sweeping the bins dominated the many small nodes near the leaves.
+    const int nb = int(std::min<uint32_t>(uint32_t(bins), std::max<uint32_t>(4u, count)));
+    BinMap map;
+    map.lo = cbox.lo;
+    map.last = nb - 1;
+    v4 ext = cbox.hi - cbox.lo;
+    for (int a = 0; a < 4; ++a) {
+      const float sc = (a < 3 && ext[a] > 0.f) ? float(nb) / ext[a] : 0.f;
+      map.scale[a] = std::isfinite(sc) ? sc : 0.f;  // a subnormal extent: no split on that axis
+    }
     if (depth < kMedianDepth) {
-      // One pass over the references fills the bins of all three axes. Plain float bins, only
-      // `bins` of them initialised: constructing 3 x 64 Box objects per node dominated small nodes.
-      struct Bin { float lo[3], hi[3]; uint32_t n; };
-      Bin bin[3][64];
-      for (int axis = 0; axis < 3; ++axis)
-        for (int b = 0; b < bins; ++b) {
-          Bin& q = bin[axis][b];
-          q.lo[0] = q.lo[1] = q.lo[2] = std::numeric_limits<float>::infinity();
-          q.hi[0] = q.hi[1] = q.hi[2] = -std::numeric_limits<float>::infinity();
-          q.n = 0;
-        }
-      glm::vec3 scale(0.f);
-      for (int axis = 0; axis < 3; ++axis)
-        if (cb.hi[axis] > cb.lo[axis]) scale[axis] = float(bins) / (cb.hi[axis] - cb.lo[axis]);
-      for (uint32_t i = start; i < start + count; ++i) {
-        const Ref& r = refs[i];
-        for (int axis = 0; axis < 3; ++axis) {
-          int b = std::min(bins - 1, int((r.c[axis] - cb.lo[axis]) * scale[axis]));
-          Bin& q = bin[axis][b];
-          for (int k = 0; k < 3; ++k) {
-            q.lo[k] = std::min(q.lo[k], r.box.lo[k]);
-            q.hi[k] = std::max(q.hi[k], r.box.hi[k]);
+      // Large nodes: two interleaved bin sets, because consecutive references of a mesh often
+      // fall into the same bin and one set would serialise the min/max updates on
+      // store-to-load latency. Small nodes: one set (less to clear and sweep).
+      const int sets = count >= 256 ? 2 : 1;
+      struct Bin { v4 lo, hi; };
+      Bin bin[2][3][kMaxBins];
+      uint32_t cnt[2][3][kMaxBins];
+      for (int s = 0; s < sets; ++s)
+        for (int a = 0; a < 3; ++a)
+          for (int b = 0; b < nb; ++b) {
+            bin[s][a][b].lo = kPosInf;
+            bin[s][a][b].hi = kNegInf;
+            cnt[s][a][b] = 0;
           }
-          q.n++;
+      auto add = [&](int s, const Ref& q) {
+        i4 b = map.bins(q.c2());
+        const v4 hi = q.hi();
+        for (int a = 0; a < 3; ++a) {
+          Bin& x = bin[s][a][b[a]];
+          x.lo = vmin(x.lo, q.lo);
+          x.hi = vmax(x.hi, hi);
+          cnt[s][a][b[a]]++;
         }
-      }
-      auto bin_box = [&](int axis, int b) {
-        Box x;
-        const Bin& q = bin[axis][b];
-        x.lo = glm::vec3(q.lo[0], q.lo[1], q.lo[2]);
-        x.hi = glm::vec3(q.hi[0], q.hi[1], q.hi[2]);
-        return x;
       };
-      for (int axis = 0; axis < 3; ++axis) {
-        if (!(scale[axis] > 0.f)) continue;
-        // Sweep from the right, then from the left.
-        std::array<float, 64> right_cost{};
-        Box acc;
-        uint32_t n = 0;
-        for (int b = bins - 1; b > 0; --b) {
-          acc.grow(bin_box(axis, b));
-          n += bin[axis][b].n;
-          right_cost[b] = acc.area() * float(n);
+      const Ref* r = refs.data() + start;
+      uint32_t i = 0;
+      if (sets == 2)
+        for (; i + 1 < count; i += 2) {
+          add(0, r[i]);
+          add(1, r[i + 1]);
         }
-        acc = Box();
+      for (; i < count; ++i) add(0, r[i]);
+      if (sets == 2)
+        for (int a = 0; a < 3; ++a)
+          for (int b = 0; b < nb; ++b) {
+            bin[0][a][b].lo = vmin(bin[0][a][b].lo, bin[1][a][b].lo);
+            bin[0][a][b].hi = vmax(bin[0][a][b].hi, bin[1][a][b].hi);
+            cnt[0][a][b] += cnt[1][a][b];
+          }
+      for (int a = 0; a < 3; ++a) {
+        if (!(map.scale[a] > 0.f)) continue;
+        // Sweep from the right, then from the left.
+        float right_cost[kMaxBins];
+        VBox acc;
+        uint32_t n = 0;
+        for (int b = nb - 1; b > 0; --b) {
+          acc.grow(bin[0][a][b].lo, bin[0][a][b].hi);
+          n += cnt[0][a][b];
+          right_cost[b] = acc.half_area() * float(n);
+        }
+        acc = VBox();
         n = 0;
-        for (int b = 0; b < bins - 1; ++b) {
-          acc.grow(bin_box(axis, b));
-          n += bin[axis][b].n;
+        for (int b = 0; b < nb - 1; ++b) {
+          acc.grow(bin[0][a][b].lo, bin[0][a][b].hi);
+          n += cnt[0][a][b];
           if (n == 0 || n == count) continue;
-          float c = acc.area() * float(n) + right_cost[b + 1];
+          float c = acc.half_area() * float(n) + right_cost[b + 1];
           if (c < best_cost) {
             best_cost = c;
-            best_axis = axis;
+            best_axis = a;
             best_split = b + 1;
           }
         }
       }
     }
-    float area = node->box.area();
-    float split_cost = area > 0.f ? 1.f + best_cost / area : best_cost;  // C_trav + SAH
-    if (count <= uint32_t(max_leaf) && (best_axis < 0 || leaf_cost <= split_cost)) {
-      node->start = start;
-      node->count = count;
-      return node;
-    }
+    const float area = box.half_area();
+    const float split_cost = area > 0.f ? 1.f + best_cost / area : best_cost;  // C_trav + SAH
+    if (count <= uint32_t(max_leaf) && (best_axis < 0 || leaf_cost <= split_cost)) return make_leaf();
+
+    // Partition, growing the children's boxes and centroid boxes on the way.
+    VBox lb, lc, rb, rc;
     uint32_t mid;
     if (best_axis >= 0) {
-      float lo = cb.lo[best_axis];
-      float scale = float(bins) / (cb.hi[best_axis] - lo);
-      auto it = std::partition(refs.begin() + start, refs.begin() + start + count, [&](const Ref& r) {
-        return std::min(bins - 1, int((r.c[best_axis] - lo) * scale)) < best_split;
-      });
-      mid = uint32_t(it - refs.begin());
+      Ref* r = refs.data();
+      uint32_t i = start, j = start + count;
+      auto left = [&](const Ref& q) { return map.bins(q.c2())[best_axis] < best_split; };
+      for (;;) {
+        while (i < j && left(r[i])) {
+          lb.grow(r[i].lo, r[i].hi());
+          v4 c = r[i].c2();
+          lc.grow(c, c);
+          ++i;
+        }
+        while (i < j && !left(r[j - 1])) {
+          rb.grow(r[j - 1].lo, r[j - 1].hi());
+          v4 c = r[j - 1].c2();
+          rc.grow(c, c);
+          --j;
+        }
+        if (i >= j) break;
+        std::swap(r[i], r[j - 1]);  // now r[i] goes left and r[j - 1] right: the loops take them
+      }
+      mid = i;
     } else {
       // No SAH split (all centroids equal, or depth cap): object median on the widest axis.
-      glm::vec3 e = cb.hi - cb.lo;
-      int axis = (e.x >= e.y && e.x >= e.z) ? 0 : (e.y >= e.z ? 1 : 2);
+      int axis = (ext[0] >= ext[1] && ext[0] >= ext[2]) ? 0 : (ext[1] >= ext[2] ? 1 : 2);
       mid = start + count / 2;
       std::nth_element(refs.begin() + start, refs.begin() + mid, refs.begin() + start + count,
-                       [axis](const Ref& a, const Ref& b) { return a.c[axis] < b.c[axis]; });
+                       [axis](const Ref& a, const Ref& b) { return a.c2()[axis] < b.c2()[axis]; });
+      for (uint32_t i = start; i < start + count; ++i) {
+        v4 c = refs[i].c2();
+        (i < mid ? lb : rb).grow(refs[i].lo, refs[i].hi());
+        (i < mid ? lc : rc).grow(c, c);
+      }
     }
     uint32_t nl = mid - start, nr = count - nl;
+    uint32_t kl, kr;
     if (nl > kParallelMin && nr > kParallelMin && spare_threads.fetch_sub(1) > 0) {
-      auto fut = std::async(std::launch::async, [&] { return build(start, nl, depth + 1); });
-      node->kid[1] = build(mid, nr, depth + 1);
-      node->kid[0] = fut.get();
+      auto fut = std::async(std::launch::async, [&] { return build(start, nl, lb, lc, depth + 1); });
+      kr = build(mid, nr, rb, rc, depth + 1);
+      kl = fut.get();
       spare_threads.fetch_add(1);
     } else {
       if (nl > kParallelMin && nr > kParallelMin) spare_threads.fetch_add(1);
-      node->kid[0] = build(start, nl, depth + 1);
-      node->kid[1] = build(mid, nr, depth + 1);
+      kl = build(start, nl, lb, lc, depth + 1);
+      kr = build(mid, nr, rb, rc, depth + 1);
     }
-    return node;
+    BNode& n = pool[self];
+    n.kid[0] = kl;
+    n.kid[1] = kr;
+    const BNode &l = pool[kl], &rr = pool[kr];
+    n.cost = area > 0.f ? 1.f + (lb.half_area() * l.cost + rb.half_area() * rr.cost) / area
+                        : 1.f + std::max(l.cost, rr.cost);
+    return self;
   }
 };
 
@@ -196,20 +300,16 @@ bool zero_area(const glm::vec3& a, const glm::vec3& b, const glm::vec3& c) {
   return n.x == 0.0 && n.y == 0.0 && n.z == 0.0;
 }
 
-struct Flattener {
-  const std::vector<Ref>& refs;
-  const std::vector<glm::vec3>& pos;
-  const std::vector<glm::uvec3>& tri;
-  BvhData& out;
-  double inv_root_area;
-
-  // Emits the triangles of a leaf; returns the first index in out.tris.
-  uint32_t emit_leaf(const BNode& n) {
-    uint32_t first = uint32_t(out.tris.size());
-    for (uint32_t i = n.start; i < n.start + n.count; ++i) {
-      uint32_t id = refs[i].id;
+// The device triangles in reference order (the leaf order of both layouts), filled by `threads`
+// threads over contiguous blocks.
+void emit_triangles(const std::vector<Ref>& refs, const std::vector<glm::vec3>& pos,
+                    const std::vector<glm::uvec3>& tri, int threads, std::vector<BvhTri>& tris) {
+  tris.resize(refs.size());
+  auto fill = [&](size_t begin, size_t end) {
+    for (size_t i = begin; i < end; ++i) {
+      uint32_t id = refs[i].id();
       const glm::uvec3& t = tri[id];
-      BvhTri bt;
+      BvhTri& bt = tris[i];
       bt.v0 = f4(pos[t.x], id);
       if (zero_area(pos[t.x], pos[t.y], pos[t.z])) {
         // Exactly zero area: collapse to one point. The watertight test then sees U=V=W=0 and
@@ -221,11 +321,33 @@ struct Flattener {
         bt.v1 = f4(pos[t.y], 0);
         bt.v2 = f4(pos[t.z], 0);
       }
-      out.tris.push_back(bt);
     }
+  };
+  const size_t n = refs.size();
+  const int nt = n >= kParallelMin ? std::max(1, threads) : 1;
+  std::vector<std::thread> pool;
+  for (int k = 1; k < nt; ++k) pool.emplace_back(fill, n * k / nt, n * (k + 1) / nt);
+  fill(0, n / nt);
+  for (std::thread& t : pool) t.join();
+}
+
+struct Flattener {
+  const std::vector<Ref>& refs;
+  const BNode* pool;
+  const std::vector<glm::vec3>& pos;
+  const std::vector<glm::uvec3>& tri;
+  BvhData& out;
+  double inv_root_area;
+  uint32_t merge_leaf = 0;  // Wide8: inner subtrees of at most this many triangles ...
+  float merge_ratio = 0;    // ... and a leaf cost of at most merge_ratio x their SAH cost become leaves
+
+  // Emits the triangles of a leaf; returns the first index in out.tris.
+  // A leaf over refs[n.start, n.start + n.size): the triangles are stored in reference order
+  // (emit_triangles), so a leaf's first triangle is its first reference.
+  uint32_t emit_leaf(const BNode& n) {
     out.leaves++;
-    out.sah_cost += double(n.count) * double(n.box.area()) * inv_root_area;
-    return first;
+    out.sah_cost += double(n.size) * double(n.area) * inv_root_area;
+    return n.start;
   }
 
   void set_child(BvhNode2& dst, int side, const Box& b, uint32_t index, uint32_t count) {
@@ -240,32 +362,46 @@ struct Flattener {
   // at out.nodes8[slot] and recurses depth first. level = depth of n in the wide tree.
   void flatten8(const BNode& n, uint32_t slot, uint32_t level) {
     out.depth = std::max(out.depth, level + 1);
-    out.sah_cost += double(n.box.area()) * inv_root_area;
-    const BNode* kids[8] = {n.kid[0].get(), n.kid[1].get()};
+    out.sah_cost += double(n.area) * inv_root_area;
+    const BNode* kids[8] = {&pool[n.kid[0]], &pool[n.kid[1]]};
     int nk = 2;
+    // Open the largest-area child that must stay inner (more than merge_leaf triangles) first;
+    // once none is left, spend the remaining lanes on the small inner children (largest first),
+    // which costs no extra node. Inner children of at most merge_leaf triangles that are not
+    // opened become one leaf lane over their contiguous triangle range.
+    auto inner = [](const BNode* k) { return k->count == 0; };
+    auto mergeable = [this](const BNode* k) {
+      return k->size <= merge_leaf && float(k->size) <= merge_ratio * k->cost;
+    };
     while (nk < 8) {
       int pick = -1;
+      bool pick_big = false;
       float best = -1.f;
-      for (int k = 0; k < nk; ++k)
-        if (kids[k]->count == 0 && kids[k]->box.area() > best) {
-          best = kids[k]->box.area();
+      for (int k = 0; k < nk; ++k) {
+        if (!inner(kids[k])) continue;
+        bool big = !mergeable(kids[k]);
+        float a = kids[k]->area;
+        if ((big && !pick_big) || (big == pick_big && a > best)) {
+          best = a;
           pick = k;
+          pick_big = big;
         }
+      }
       if (pick < 0) break;
       const BNode* open = kids[pick];
-      kids[pick] = open->kid[0].get();
-      kids[nk++] = open->kid[1].get();
+      kids[pick] = &pool[open->kid[0]];
+      kids[nk++] = &pool[open->kid[1]];
     }
     for (int k = 0; k < 8; ++k) set_lane(slot, k, Box(), BVH_INVALID, 0);
     for (int k = 0; k < nk; ++k) {
       const BNode& c = *kids[k];
-      if (c.count > 0) {
+      if (c.count > 0 || mergeable(&c)) {
         uint32_t first = emit_leaf(c);
-        set_lane(slot, k, c.box, first, c.count);
+        set_lane(slot, k, c.box(), first, c.size);
       } else {
         uint32_t cs = uint32_t(out.nodes8.size());
         out.nodes8.emplace_back();
-        set_lane(slot, k, c.box, cs, 0);
+        set_lane(slot, k, c.box(), cs, 0);
         flatten8(c, cs, level + 1);
       }
     }
@@ -282,16 +418,16 @@ struct Flattener {
   // Flattens inner node n at out.nodes[slot] (depth first, left child next). level = depth of n.
   void flatten(const BNode& n, uint32_t slot, uint32_t level) {
     out.depth = std::max(out.depth, level + 1);  // its leaf children are one level deeper
-    out.sah_cost += double(n.box.area()) * inv_root_area;
+    out.sah_cost += double(n.area) * inv_root_area;
     for (int side = 0; side < 2; ++side) {
-      const BNode& k = *n.kid[side];
+      const BNode& k = pool[n.kid[side]];
       if (k.count > 0) {
         uint32_t first = emit_leaf(k);
-        set_child(out.nodes[slot], side, k.box, first, k.count);
+        set_child(out.nodes[slot], side, k.box(), first, k.count);
       } else {
         uint32_t ks = uint32_t(out.nodes.size());
         out.nodes.emplace_back();
-        set_child(out.nodes[slot], side, k.box, ks, 0);
+        set_child(out.nodes[slot], side, k.box(), ks, 0);
         flatten(k, ks, level + 1);
       }
     }
@@ -307,6 +443,9 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
     throw std::invalid_argument("build_bvh: unknown BvhLayout");
   if (opts.max_leaf < 1 || opts.max_leaf > 16)
     throw std::invalid_argument("build_bvh: max_leaf must be in 1..16");
+  if (opts.merge_leaf < 0 || opts.merge_leaf > 16)
+    throw std::invalid_argument("build_bvh: merge_leaf must be in 0..16");
+  if (!(opts.merge_ratio >= 0.0)) throw std::invalid_argument("build_bvh: merge_ratio must be >= 0");
   if (opts.bins < 4 || opts.bins > 64) throw std::invalid_argument("build_bvh: bins must be in 4..64");
   if (triangles.size() >= size_t(BVH_INVALID))
     throw InputError("build_bvh: too many triangles (" + std::to_string(triangles.size()) + ")");
@@ -317,6 +456,7 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
       throw InputError("build_bvh: positions[" + std::to_string(v) + "] is not finite");
   }
   std::vector<Ref> refs(triangles.size());
+  VBox root_box, root_cbox;
   for (size_t i = 0; i < triangles.size(); ++i) {
     const glm::uvec3& t = triangles[i];
     for (int k = 0; k < 3; ++k)
@@ -325,11 +465,15 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
                          std::to_string(k) + " index " + std::to_string(t[k]) + " >= " +
                          std::to_string(positions.size()) + " positions");
     Ref& r = refs[i];
-    r.box.grow(positions[t.x]);
-    r.box.grow(positions[t.y]);
-    r.box.grow(positions[t.z]);
-    r.c = 0.5f * (r.box.lo + r.box.hi);
-    r.id = uint32_t(i);
+    const glm::vec3 &p0 = positions[t.x], &p1 = positions[t.y], &p2 = positions[t.z];
+    float idf;
+    const uint32_t id = uint32_t(i);
+    std::memcpy(&idf, &id, 4);
+    r.lo = v4{std::min({p0.x, p1.x, p2.x}), std::min({p0.y, p1.y, p2.y}), std::min({p0.z, p1.z, p2.z}), 0.f};
+    r.hi_id = v4{std::max({p0.x, p1.x, p2.x}), std::max({p0.y, p1.y, p2.y}), std::max({p0.z, p1.z, p2.z}), idf};
+    root_box.grow(r.lo, r.hi());
+    const v4 c = r.c2();
+    root_cbox.grow(c, c);
   }
 
   BvhData out;
@@ -338,7 +482,7 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
   Box empty_box;  // (+inf, -inf): rejected by every slab test
 
   if (refs.empty()) {
-    Flattener f{refs, positions, triangles, out, 0.0};
+    Flattener f{refs, nullptr, positions, triangles, out, 0.0};
     if (opts.layout == BvhLayout::Wide8) {
       out.nodes8.emplace_back();
       for (int k = 0; k < 8; ++k) f.set_lane(0, k, empty_box, BVH_INVALID, 0);
@@ -350,40 +494,50 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
     out.depth = 1;
   } else {
     int threads = opts.threads > 0 ? opts.threads : int(std::max(1u, std::thread::hardware_concurrency()));
-    Builder b{refs, opts.max_leaf, opts.bins, {threads - 1}};
-    std::unique_ptr<BNode> root = b.build(0, uint32_t(refs.size()), 0);
-    float ra = root->box.area();
+    Builder b{refs, opts.max_leaf, opts.bins, {threads - 1},
+              std::unique_ptr<BNode[]>(new BNode[2 * refs.size()])};
+    const BNode* root = &b.pool[b.build(0, uint32_t(refs.size()), root_box, root_cbox, 0)];
+    float ra = root->area;
     double inv = ra > 0.f ? 1.0 / double(ra) : 0.0;
-    out.bounds_min = root->box.lo;
-    out.bounds_max = root->box.hi;
-    out.tris.reserve(refs.size());
-    Flattener f{refs, positions, triangles, out, inv};
+    out.bounds_min = root->box().lo;
+    out.bounds_max = root->box().hi;
+    // The triangles are written by other threads while this one flattens the nodes (they
+    // share only read-only inputs).
+    std::thread emitter;
+    if (threads > 1 && refs.size() >= kParallelMin)
+      emitter = std::thread(emit_triangles, std::cref(refs), std::cref(positions), std::cref(triangles),
+                            threads - 1, std::ref(out.tris));
+    else
+      emit_triangles(refs, positions, triangles, 1, out.tris);
+    Flattener f{refs, b.pool.get(), positions, triangles, out, inv, uint32_t(opts.layout == BvhLayout::Wide8 ? opts.merge_leaf : 0),
+                 float(opts.merge_ratio)};
     if (opts.layout == BvhLayout::Wide8) {
       out.nodes8.emplace_back();
       if (root->count > 0) {
         out.sah_cost += 1.0;
         for (int k = 0; k < 8; ++k) f.set_lane(0, k, Box(), BVH_INVALID, 0);
         uint32_t first = f.emit_leaf(*root);
-        f.set_lane(0, 0, root->box, first, root->count);
+        f.set_lane(0, 0, root->box(), first, root->count);
         out.depth = 2;
       } else {
         f.flatten8(*root, 0, 1);
       }
     } else {
-      out.nodes.reserve(refs.size());
+      out.nodes.reserve(std::max<size_t>(1, (b.used.load() - 1) / 2));  // the inner binary nodes
       out.nodes.emplace_back();
       if (root->count > 0) {
         // A root leaf: one node whose left child is that leaf, right child absent. Its SAH cost
         // counts the traversal step of that node.
         out.sah_cost += 1.0;
         uint32_t first = f.emit_leaf(*root);
-        f.set_child(out.nodes[0], 0, root->box, first, root->count);
+        f.set_child(out.nodes[0], 0, root->box(), first, root->count);
         f.set_child(out.nodes[0], 1, empty_box, BVH_INVALID, 0);
         out.depth = 2;
       } else {
         f.flatten(*root, 0, 1);
       }
     }
+    if (emitter.joinable()) emitter.join();
   }
   out.nodes.shrink_to_fit();
   out.nodes8.shrink_to_fit();

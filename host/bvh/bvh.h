@@ -22,6 +22,12 @@ struct BvhBuildOptions {
   BvhLayout layout = BvhLayout::Bvh2;
   int max_leaf = 4;   // largest leaf (1..16); smaller leaves may still win by SAH
   int bins = 16;      // SAH bins per axis (4..64)
+  // Wide8 only: a binary subtree of at most merge_leaf triangles that the collapse does not open
+  // becomes one leaf lane (0..16; 0 = leaves only where the binary build made them).
+  int merge_leaf = 8;
+  // ... provided its leaf cost (triangle count) is at most merge_ratio x the subtree's SAH cost
+  // (C_trav = C_isect = 1): large non-overlapping triangles stay split.
+  double merge_ratio = 1.5;
   int threads = 0;    // 0 = std::thread::hardware_concurrency()
 };
 

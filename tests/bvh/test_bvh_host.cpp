@@ -150,7 +150,7 @@ void check_structure8(const Mesh& m, const BvhData& b, int max_leaf) {
         continue;
       }
       if (n.count[k] > 0) {
-        EXPECT_LE(n.count[k], uint32_t(max_leaf));
+        EXPECT_LE(n.count[k], uint32_t(std::max(max_leaf, spmmrt::BvhBuildOptions{}.merge_leaf)));
         ASSERT_LE(n.child[k] + n.count[k], b.tris.size());
         leaf_tris += n.count[k];
         for (uint32_t t = n.child[k]; t < n.child[k] + n.count[k]; ++t)
@@ -508,3 +508,127 @@ INSTANTIATE_TEST_SUITE_P(Layouts, BvhP,
                          [](const ::testing::TestParamInfo<spmmrt::BvhLayout>& i) {
                            return i.param == spmmrt::BvhLayout::Wide8 ? "Wide8" : "Bvh2";
                          });
+
+namespace {
+
+// Independent SAH oracle: a top-down builder that evaluates EVERY object split (centroids
+// sorted along each axis, full sweep) instead of bins, in double, with the same cost model
+// (C_trav = C_isect = 1, normalised by the root area) and the same leaf rule (at most max_leaf
+// triangles, and only where the leaf is not dearer than the best split). A binned builder can
+// only be worse than this by its binning error (Wald 2007 reports a few percent).
+struct SweepSah {
+  struct Item {
+    glm::dvec3 lo, hi, c;
+  };
+  std::vector<Item> items;
+  int max_leaf;
+  double root_area = 0;
+  static double area(const glm::dvec3& lo, const glm::dvec3& hi) {
+    glm::dvec3 e = glm::max(hi - lo, glm::dvec3(0));
+    return 2.0 * (e.x * e.y + e.y * e.z + e.z * e.x);
+  }
+  // Returns the subtree cost (absolute areas); items[b, e) are reordered.
+  double build(size_t b, size_t e) {
+    glm::dvec3 lo(INFINITY), hi(-INFINITY);
+    for (size_t i = b; i < e; ++i) { lo = glm::min(lo, items[i].lo); hi = glm::max(hi, items[i].hi); }
+    const double a = area(lo, hi), n = double(e - b);
+    if (e - b == 1) return n * a;
+    double best = INFINITY;
+    int best_axis = -1;
+    size_t best_mid = 0;
+    std::vector<double> right(e - b + 1);
+    for (int axis = 0; axis < 3; ++axis) {
+      std::sort(items.begin() + b, items.begin() + e,
+                [axis](const Item& x, const Item& y) { return x.c[axis] < y.c[axis]; });
+      glm::dvec3 rl(INFINITY), rh(-INFINITY);
+      for (size_t i = e; i-- > b + 1;) {
+        rl = glm::min(rl, items[i].lo); rh = glm::max(rh, items[i].hi);
+        right[i - b] = area(rl, rh) * double(e - i);
+      }
+      glm::dvec3 ll(INFINITY), lh(-INFINITY);
+      for (size_t i = b; i + 1 < e; ++i) {
+        ll = glm::min(ll, items[i].lo); lh = glm::max(lh, items[i].hi);
+        double c = area(ll, lh) * double(i + 1 - b) + right[i + 1 - b];
+        if (c < best) { best = c; best_axis = axis; best_mid = i + 1; }
+      }
+    }
+    if (e - b <= size_t(max_leaf) && n * a <= a + best) return n * a;
+    std::sort(items.begin() + b, items.begin() + e,
+              [best_axis](const Item& x, const Item& y) { return x.c[best_axis] < y.c[best_axis]; });
+    return a + build(b, best_mid) + build(best_mid, e);
+  }
+  static double cost(const Mesh& m, int max_leaf) {
+    SweepSah s;
+    s.max_leaf = max_leaf;
+    glm::dvec3 lo(INFINITY), hi(-INFINITY);
+    for (const glm::uvec3& t : m.tri) {
+      Item it;
+      it.lo = glm::min(glm::dvec3(m.pos[t.x]), glm::min(glm::dvec3(m.pos[t.y]), glm::dvec3(m.pos[t.z])));
+      it.hi = glm::max(glm::dvec3(m.pos[t.x]), glm::max(glm::dvec3(m.pos[t.y]), glm::dvec3(m.pos[t.z])));
+      it.c = 0.5 * (it.lo + it.hi);
+      lo = glm::min(lo, it.lo);
+      hi = glm::max(hi, it.hi);
+      s.items.push_back(it);
+    }
+    return s.build(0, s.items.size()) / area(lo, hi);
+  }
+};
+
+}  // namespace
+
+// The binned builder's tree (BVH2: one device node per binary node, so its sah_cost is the
+// binary SAH) costs at most a few percent more than the full-sweep optimum of the same greedy
+// top-down rule, on meshes of different character.
+TEST(BvhSah, BinnedWithinFivePercentOfFullSweep) {
+  std::mt19937 rng(11);
+  Mesh sphere_grid = make_uv_sphere(40, 20);
+  append(sphere_grid, make_grid(20, 3.f, glm::vec3(-1.5f, -1.5f, -1.2f)));
+  for (const Mesh& m : {make_soup(3000, rng, 1.f, 0.05f), sphere_grid}) {
+    BvhBuildOptions o;
+    o.layout = spmmrt::BvhLayout::Bvh2;
+    BvhData b = build_bvh(m.pos, m.tri, o);
+    const double oracle = SweepSah::cost(m, o.max_leaf);
+    EXPECT_LE(b.sah_cost, 1.05 * oracle) << m.tri.size() << " triangles";
+    EXPECT_GE(b.sah_cost, 0.95 * oracle);  // a greedy binned tree is not much better either
+  }
+}
+
+// Wide8 leaf merging (merge_leaf / merge_ratio): small subtrees become one leaf lane. Every
+// triangle stays in exactly one leaf (structure check), the traversal still matches brute
+// force, the memory drops, and large non-overlapping triangles are kept apart by the ratio rule.
+TEST(BvhWide8, MergedLeavesCutMemoryAndStayExact) {
+  std::mt19937 rng(12);
+  Mesh m = make_uv_sphere(64, 32);
+  append(m, make_soup(2000, rng, 1.f, 0.05f));
+  BvhBuildOptions o;
+  o.layout = spmmrt::BvhLayout::Wide8;
+  o.merge_leaf = 0;
+  BvhData plain = build_bvh(m.pos, m.tri, o);
+  o.merge_leaf = 8;
+  o.merge_ratio = 1e9;  // merge every subtree of <= 8 triangles
+  BvhData merged = build_bvh(m.pos, m.tri, o);
+  check_any(m, merged, 8);
+  EXPECT_LT(merged.nodes8.size(), plain.nodes8.size() * 3 / 4);
+  EXPECT_LT(merged.bytes_per_triangle(), plain.bytes_per_triangle() - 10.0);
+  uint32_t widest = 0;
+  for (const BvhNode8& n : merged.nodes8)
+    for (int k = 0; k < 8; ++k) widest = std::max(widest, n.count[k]);
+  EXPECT_GT(widest, 4u);  // some leaves were merged beyond max_leaf
+  EXPECT_LE(widest, 8u);
+  int hits = 0;
+  expect_matches_brute(m, merged, random_rays(m, 2000, rng), &hits);
+  EXPECT_GT(hits, 800);
+
+  // A coarse grid of large quads: no subtree of it is worth merging at ratio 1 (a leaf of k
+  // triangles costs k, the split subtree about 1 + k/2 per level), so no lane exceeds max_leaf.
+  Mesh grid = make_grid(16, 4.f);
+  o.merge_ratio = 1.0;
+  BvhData g = build_bvh(grid.pos, grid.tri, o);
+  for (const BvhNode8& n : g.nodes8)
+    for (int k = 0; k < 8; ++k) EXPECT_LE(n.count[k], uint32_t(o.max_leaf));
+  o.merge_ratio = -1;
+  EXPECT_THROW(build_bvh(grid.pos, grid.tri, o), std::invalid_argument);
+  o.merge_ratio = 1.5;
+  o.merge_leaf = 17;
+  EXPECT_THROW(build_bvh(grid.pos, grid.tri, o), std::invalid_argument);
+}
