@@ -24,10 +24,10 @@ namespace spmmrt {
 
 // Device layouts: sizes and alignment as kernels/geom/bvh.h assumes (float4 members only).
 static_assert(sizeof(BvhNode2) == 64 && alignof(BvhNode2) == 16, "BvhNode2 layout");
-static_assert(sizeof(BvhTri) == 48 && alignof(BvhTri) == 16, "BvhTri layout");
+static_assert(sizeof(BvhTri) == 40 && alignof(BvhTri) == 4, "BvhTri layout");
 static_assert(sizeof(Hit) == 16, "Hit layout (float build)");
-static_assert(sizeof(BvhNode8) == 256 && alignof(BvhNode8) == 32, "BvhNode8 layout (float8 = 32 B)");
-static_assert(offsetof(BvhNode8, child) == 192 && offsetof(BvhNode8, count) == 224, "BvhNode8 fields");
+static_assert(sizeof(BvhNode8) == 224 && alignof(BvhNode8) == 32, "BvhNode8 layout (float8 = 32 B)");
+static_assert(offsetof(BvhNode8, lane) == 192, "BvhNode8 fields");
 
 namespace {
 
@@ -300,6 +300,22 @@ bool zero_area(const glm::vec3& a, const glm::vec3& b, const glm::vec3& c) {
   return n.x == 0.0 && n.y == 0.0 && n.z == 0.0;
 }
 
+}  // namespace
+
+BvhTri make_bvh_tri(const std::vector<glm::vec3>& pos, const glm::uvec3& t, uint32_t id) {
+  const glm::vec3& a = pos[t.x];
+  const bool degenerate = zero_area(a, pos[t.y], pos[t.z]);
+  const glm::vec3& b = degenerate ? a : pos[t.y];
+  const glm::vec3& c = degenerate ? a : pos[t.z];
+  BvhTri r;
+  const float p[9] = {a.x, a.y, a.z, b.x, b.y, b.z, c.x, c.y, c.z};
+  std::memcpy(r.p, p, sizeof(p));
+  r.id = id;
+  return r;
+}
+
+namespace {
+
 // The device triangles in reference order (the leaf order of both layouts), filled by `threads`
 // threads over contiguous blocks.
 void emit_triangles(const std::vector<Ref>& refs, const std::vector<glm::vec3>& pos,
@@ -307,20 +323,8 @@ void emit_triangles(const std::vector<Ref>& refs, const std::vector<glm::vec3>& 
   tris.resize(refs.size());
   auto fill = [&](size_t begin, size_t end) {
     for (size_t i = begin; i < end; ++i) {
-      uint32_t id = refs[i].id();
-      const glm::uvec3& t = tri[id];
-      BvhTri& bt = tris[i];
-      bt.v0 = f4(pos[t.x], id);
-      if (zero_area(pos[t.x], pos[t.y], pos[t.z])) {
-        // Exactly zero area: collapse to one point. The watertight test then sees U=V=W=0 and
-        // det = 0 for every ray, whereas the rounded shear of three collinear points could
-        // otherwise leave a sliver that a grazing ray hits. No surface is lost.
-        bt.v1 = f4(pos[t.x], 0);
-        bt.v2 = f4(pos[t.x], 0);
-      } else {
-        bt.v1 = f4(pos[t.y], 0);
-        bt.v2 = f4(pos[t.z], 0);
-      }
+      const uint32_t id = refs[i].id();
+      tris[i] = make_bvh_tri(pos, tri[id], id);
     }
   };
   const size_t n = refs.size();
@@ -411,8 +415,7 @@ struct Flattener {
     BvhNode8& d = out.nodes8[slot];  // by index: the vector grows during recursion
     d.lox.s[k] = b.lo.x; d.loy.s[k] = b.lo.y; d.loz.s[k] = b.lo.z;
     d.hix.s[k] = b.hi.x; d.hiy.s[k] = b.hi.y; d.hiz.s[k] = b.hi.z;
-    d.child[k] = index;
-    d.count[k] = count;
+    d.lane[k] = index == BVH_INVALID ? BVH_INVALID : bvh8_lane(index, count);
   }
 
   // Flattens inner node n at out.nodes[slot] (depth first, left child next). level = depth of n.
@@ -441,13 +444,13 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
   auto t0 = std::chrono::steady_clock::now();
   if (opts.layout != BvhLayout::Bvh2 && opts.layout != BvhLayout::Wide8)
     throw std::invalid_argument("build_bvh: unknown BvhLayout");
-  if (opts.max_leaf < 1 || opts.max_leaf > 16)
-    throw std::invalid_argument("build_bvh: max_leaf must be in 1..16");
-  if (opts.merge_leaf < 0 || opts.merge_leaf > 16)
-    throw std::invalid_argument("build_bvh: merge_leaf must be in 0..16");
+  if (opts.max_leaf < 1 || opts.max_leaf > int(BVH8_MAX_LEAF))
+    throw std::invalid_argument("build_bvh: max_leaf must be in 1..15");
+  if (opts.merge_leaf < 0 || opts.merge_leaf > int(BVH8_MAX_LEAF))
+    throw std::invalid_argument("build_bvh: merge_leaf must be in 0..15");
   if (!(opts.merge_ratio >= 0.0)) throw std::invalid_argument("build_bvh: merge_ratio must be >= 0");
   if (opts.bins < 4 || opts.bins > 64) throw std::invalid_argument("build_bvh: bins must be in 4..64");
-  if (triangles.size() >= size_t(BVH_INVALID))
+  if (triangles.size() > size_t(opts.layout == BvhLayout::Wide8 ? BVH8_MAX_INDEX : BVH_INVALID - 1u))
     throw InputError("build_bvh: too many triangles (" + std::to_string(triangles.size()) + ")");
 
   for (size_t v = 0; v < positions.size(); ++v) {

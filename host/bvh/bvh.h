@@ -35,7 +35,7 @@ struct BvhData {
   BvhLayout layout = BvhLayout::Bvh2;
   std::vector<BvhNode2> nodes;   // Bvh2: nodes[0] is the root; never empty for Bvh2
   std::vector<BvhNode8> nodes8;  // Wide8: nodes8[0] is the root; never empty for Wide8
-  std::vector<BvhTri> tris;     // leaf order, v0.w = original triangle id
+  std::vector<BvhTri> tris;     // leaf order, id = original triangle id
   double build_ms = 0;          // wall time of build_bvh
   // SAH cost with C_trav = 1, C_isect = 1, normalised by the root box area:
   //   sum_inner A(n)/A(root) + sum_leaves count(l) A(l)/A(root)   (MacDonald & Booth 1990)
@@ -57,6 +57,15 @@ struct BvhData {
 // position (naming the triangle / vertex), std::invalid_argument on bad options.
 BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm::uvec3>& triangles,
                   const BvhBuildOptions& opts = {});
+
+// The device triangle of triangle `id` (vertices tri of positions). A triangle of exactly zero
+// area collapses to its first vertex: the watertight test then sees U = V = W = 0 and det = 0
+// for every ray, whereas the rounded shear of three collinear points could otherwise leave a
+// sliver that a grazing ray hits. No surface is lost. Used by the builder and the refit.
+BvhTri make_bvh_tri(const std::vector<glm::vec3>& positions, const glm::uvec3& tri, uint32_t id);
+
+// Vertex k (0..2) of a device triangle.
+inline glm::vec3 bvh_tri_pos(const BvhTri& t, int k) { return {t.p[3 * k], t.p[3 * k + 1], t.p[3 * k + 2]}; }
 
 // Traversal: call bvh_closest / bvh_occluded (Bvh2: data.nodes.data()) or bvh8_closest /
 // bvh8_occluded (Wide8: data.nodes8.data()) of kernels/geom/bvh.h directly, with

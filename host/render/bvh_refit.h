@@ -1,7 +1,7 @@
 // BVH2 refit for dynamic geometry (issue 6): new vertex positions, same topology. The tree
 // layout is kernels/geom/bvh.h's (nodes flattened depth first, so every child has a larger
 // index than its parent and a reverse sweep sees children before parents); the builder is
-// host/bvh (another owner), so this only uses the public structs.
+// host/bvh, whose public triangle maker (make_bvh_tri) rewrites the triangles.
 //
 // A refit keeps the tree's triangle partition, so its quality degrades as geometry moves: the
 // SAH cost it returns (MacDonald & Booth 1990, C_trav = C_isect = 1, normalised by the root
@@ -17,6 +17,7 @@
 
 #include <glm/glm.hpp>
 
+#include "bvh/bvh.h"
 #include "geom/bvh.h"
 #include "geom/bvh_wide.h"
 
@@ -43,7 +44,10 @@ struct RBox {
   }
 };
 
-inline glm::vec3 xyz(const float4& v) { return {v.x, v.y, v.z}; }
+// Grows b by the three vertices of t.
+inline void grow_tri(RBox& b, const BvhTri& t) {
+  for (int k = 0; k < 3; ++k) b.grow(bvh_tri_pos(t, k));
+}
 
 // SAH of a refitted tree: sum over nodes of (A(node) + leaf cost) / A(root); 0 when the root
 // box is empty or degenerate.
@@ -58,24 +62,14 @@ inline double sah_of(const std::vector<RBox>& node_box, const std::vector<double
 
 }  // namespace bvh_refit_detail
 
-// Rewrites tris' vertices from positions/triangles (v0.w keeps the original triangle id; a
-// triangle of exactly zero area collapses to its first vertex like the builder does), then
+// Rewrites tris' vertices from positions/triangles (make_bvh_tri: the id is kept; a triangle of
+// exactly zero area collapses to its first vertex), then
 // recomputes every child box bottom-up. Returns the SAH cost of the refitted tree.
 inline double bvh2_refit(std::vector<BvhNode2>& nodes, std::vector<BvhTri>& tris,
                          const std::vector<glm::vec3>& positions,
                          const std::vector<glm::uvec3>& triangles) {
   using namespace bvh_refit_detail;
-  for (BvhTri& t : tris) {
-    uint32_t id = f4_uint(t.v0.w);
-    const glm::uvec3& tri = triangles[id];
-    glm::vec3 a = positions[tri.x], b = positions[tri.y], c = positions[tri.z];
-    glm::dvec3 n = glm::cross(glm::dvec3(b) - glm::dvec3(a), glm::dvec3(c) - glm::dvec3(a));
-    if (n.x == 0.0 && n.y == 0.0 && n.z == 0.0) b = c = a;
-    float w = t.v0.w;
-    t.v0 = make_float4(a.x, a.y, a.z, w);
-    t.v1 = make_float4(b.x, b.y, b.z, 0.0f);
-    t.v2 = make_float4(c.x, c.y, c.z, 0.0f);
-  }
+  for (BvhTri& t : tris) t = make_bvh_tri(positions, triangles[t.id], t.id);
   std::vector<RBox> node_box(nodes.size());
   std::vector<double> leaf_cost(nodes.size(), 0.0);  // sum count * area of leaf children
   auto child_box = [&](const float4& mn, const float4& mx, RBox* out, uint32_t* count) {
@@ -83,11 +77,7 @@ inline double bvh2_refit(std::vector<BvhNode2>& nodes, std::vector<BvhTri>& tris
     *count = f4_uint(mx.w);
     RBox b;
     if (*count > 0) {
-      for (uint32_t i = index; i < index + *count; ++i) {
-        b.grow(xyz(tris[i].v0));
-        b.grow(xyz(tris[i].v1));
-        b.grow(xyz(tris[i].v2));
-      }
+      for (uint32_t i = index; i < index + *count; ++i) grow_tri(b, tris[i]);
     } else if (index != BVH_INVALID) {
       b = node_box[index];
     }
@@ -114,8 +104,8 @@ inline double bvh2_refit(std::vector<BvhNode2>& nodes, std::vector<BvhTri>& tris
 
 
 // The same for the 8-wide layout (kernels/geom/bvh_wide.h: child boxes SoA per lane; a lane
-// with count > 0 is a leaf starting at child[k], count 0 and child != BVH_INVALID an inner
-// node, else empty; children are emitted after their parent). SAH as the builder's Wide8
+// packs (index << 4) | count: count > 0 is a leaf starting at index, count 0 an inner node,
+// BVH_INVALID an empty lane; children are emitted after their parent). SAH as the builder's Wide8
 // cost: sum over wide nodes A(n)/A(root) + sum over leaves count A(l)/A(root).
 inline double bvh8_refit(std::vector<BvhNode8>& nodes, std::vector<BvhTri>& tris,
                          const std::vector<glm::vec3>& positions,
@@ -130,17 +120,14 @@ inline double bvh8_refit(std::vector<BvhNode8>& nodes, std::vector<BvhTri>& tris
     RBox u;
     for (int l = 0; l < 8; ++l) {
       RBox b;
-      if (n.count[l] > 0) {
-        for (uint32_t i = n.child[l]; i < n.child[l] + n.count[l]; ++i) {
-          b.grow(xyz(tris[i].v0));
-          b.grow(xyz(tris[i].v1));
-          b.grow(xyz(tris[i].v2));
-        }
-        leaf_cost[k] += double(n.count[l]) * b.area();
-      } else if (n.child[l] != BVH_INVALID) {
-        b = node_box[n.child[l]];
-      } else {
+      const uint32_t cnt = bvh8_lane_count(n.lane[l]), index = bvh8_lane_index(n.lane[l]);
+      if (n.lane[l] == BVH_INVALID) {
         continue;  // empty lane keeps its (+inf, -inf) box
+      } else if (cnt > 0) {
+        for (uint32_t i = index; i < index + cnt; ++i) grow_tri(b, tris[i]);
+        leaf_cost[k] += double(cnt) * b.area();
+      } else {
+        b = node_box[index];
       }
       n.lox.s[l] = b.lo.x; n.loy.s[l] = b.lo.y; n.loz.s[l] = b.lo.z;
       n.hix.s[l] = b.hi.x; n.hiy.s[l] = b.hi.y; n.hiz.s[l] = b.hi.z;

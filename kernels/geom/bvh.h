@@ -11,7 +11,9 @@
  *   max.w = triangle count (uint bits): 0 for an inner child, > 0 for a leaf
  * An absent child (a root with fewer than two children) has an empty box (+inf, -inf) that no
  * slab test accepts, and count 0 / index BVH_INVALID.
- * Triangles: three float4 vertices in leaf order; v0.w carries the original triangle id. */
+ * Triangles: 40 bytes each in leaf order, the nine vertex coordinates and the original triangle
+ * id (no float4 padding: 8 bytes per triangle less than three float4, which the CPU's scalar
+ * loads do not miss). */
 #ifndef SPMMRT_GEOM_BVH_H
 #define SPMMRT_GEOM_BVH_H
 
@@ -25,10 +27,14 @@ typedef struct BvhNode2 {
 } BvhNode2;
 
 typedef struct BvhTri {
-  float4 v0; /* xyz vertex 0, w = original triangle id (uint bits) */
-  float4 v1; /* xyz vertex 1 */
-  float4 v2; /* xyz vertex 2 */
+  float p[9]; /* vertex 0 xyz, vertex 1 xyz, vertex 2 xyz */
+  uint id;    /* original triangle id */
 } BvhTri;
+
+/* Vertex k (0, 1, 2) of a triangle. */
+SPMM_FN V3 bvh_tri_vertex(const SPMM_GLOBAL BvhTri* t, int k) {
+  return v3((real)t->p[3 * k], (real)t->p[3 * k + 1], (real)t->p[3 * k + 2]);
+}
 
 #define BVH_INVALID 0xffffffffu
 #define BVH_STACK_SIZE 64
@@ -39,9 +45,9 @@ typedef struct BvhTri {
 /* Triangle t of the leaf-ordered array against the ray. */
 SPMM_FN int bvh_tri_test(const SPMM_GLOBAL BvhTri* tris, uint t, const RayShear* sh, V3 o,
                          real tmin, real tmax, real* th, real* uh, real* vh) {
-  float4 a = tris[t].v0, b = tris[t].v1, c = tris[t].v2;
-  return tri_intersect_wt(sh, o, v3_from_f4(a), v3_from_f4(b), v3_from_f4(c), tmin, tmax, th, uh,
-                          vh);
+  const SPMM_GLOBAL BvhTri* q = tris + t;
+  return tri_intersect_wt(sh, o, bvh_tri_vertex(q, 0), bvh_tri_vertex(q, 1), bvh_tri_vertex(q, 2), tmin,
+                          tmax, th, uh, vh);
 }
 
 /* Leaf triangles first .. first + count - 1 against the ray, keeping the closest: a triangle
@@ -77,7 +83,7 @@ SPMM_FN int bvh_closest_result(const SPMM_GLOBAL BvhTri* tris, uint best, real t
     hit->t = tmax;
     hit->u = bu;
     hit->v = bv;
-    hit->prim = m_as_uint(tris[best].v0.w);
+    hit->prim = tris[best].id;
     return flags | 1;
   }
   hit->t = ray_tmax;

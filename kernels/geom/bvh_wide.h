@@ -8,9 +8,11 @@
  * alignment and loop versions of the few operations used (the "vector emulation"). Box math is
  * in float (the node data are float) also in double host builds.
  *
- * Node: child[k] / count[k] as in BvhNode2 (count > 0: leaf of count triangles starting at
- * child[k]; count == 0: inner node index, or BVH_INVALID for an empty lane whose box is
- * (+inf, -inf) and never hit). Nodes are flattened depth first, root at 0. */
+ * Node: lane[k] packs a child as (index << 4) | count (bvh8_lane): count 1..15 is a leaf of
+ * count triangles starting at index; count 0 an inner node index. BVH_INVALID marks an empty
+ * lane, whose box is (+inf, -inf) and never hit. Packing the count keeps the node at 224 bytes
+ * (3.5 cache lines) instead of 256; indices are limited to 2^28 (the builder checks). Nodes are
+ * flattened depth first, root at 0. */
 #ifndef SPMMRT_GEOM_BVH_WIDE_H
 #define SPMMRT_GEOM_BVH_WIDE_H
 
@@ -67,9 +69,14 @@ SPMM_FN void i8v_store(i8v a, int* p) { std::memcpy(p, a.s, sizeof(a.s)); }
 
 typedef struct BvhNode8 {
   f8v lox, hix, loy, hiy, loz, hiz; /* child boxes, SoA */
-  uint child[8];
-  uint count[8];
-} BvhNode8; /* 256 bytes */
+  uint lane[8]; /* (index << 4) | count, or BVH_INVALID */
+} BvhNode8; /* 224 bytes */
+
+#define BVH8_MAX_LEAF 15u
+#define BVH8_MAX_INDEX 0x0fffffffu
+SPMM_FN uint bvh8_lane(uint index, uint count) { return (index << 4) | count; }
+SPMM_FN uint bvh8_lane_count(uint lane) { return lane & 15u; }
+SPMM_FN uint bvh8_lane_index(uint lane) { return lane >> 4; }
 
 /* Deferred subtrees: up to 7 per level; 128 entries bound depth * 7 for depth <= 18 and in
  * practice far more (only hit children are pushed). Overflow is reported, as for BVH2. */
@@ -138,7 +145,7 @@ SPMM_FN int bvh8_closest(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL Bv
     int nc = 0;
     for (int k = 0; k < 8; ++k) {
       if (!hm[k]) continue;
-      uint cnt = n->count[k], ch = n->child[k];
+      uint cnt = bvh8_lane_count(n->lane[k]), ch = bvh8_lane_index(n->lane[k]);
       if (cnt > 0u) {
         bvh_leaf_closest(tris, ch, cnt, &sh, ray.o, ray.tmin, &tmax, &best, &bu, &bv);
         tcull = (float)(tmax * SPMM_BOX_CULL_SCALE);
@@ -206,7 +213,7 @@ SPMM_FN int bvh8_occluded(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL B
     bvh8_node_test(n, &p, tmin, tcull, tn, hm);
     for (int k = 0; k < 8; ++k) {
       if (!hm[k]) continue;
-      uint cnt = n->count[k], ch = n->child[k];
+      uint cnt = bvh8_lane_count(n->lane[k]), ch = bvh8_lane_index(n->lane[k]);
       if (cnt > 0u) {
         if (bvh_leaf_any(tris, ch, cnt, &sh, ray.o, ray.tmin, ray.tmax)) return flags | 1;
       } else if (sp < BVH8_STACK_SIZE) {

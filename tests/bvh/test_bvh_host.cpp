@@ -76,7 +76,7 @@ void check_structure(const Mesh& m, const BvhData& b, int max_leaf) {
   ASSERT_EQ(b.tris.size(), m.tri.size());
   std::vector<int> seen(m.tri.size(), 0);
   for (const BvhTri& t : b.tris) {
-    uint32_t id = ubits(t.v0.w);
+    uint32_t id = t.id;
     ASSERT_LT(id, m.tri.size());
     seen[id]++;
     // The stored vertices are the input vertices of that triangle.
@@ -84,9 +84,10 @@ void check_structure(const Mesh& m, const BvhData& b, int max_leaf) {
     glm::dvec3 e1 = glm::dvec3(m.pos[m.tri[id].y]) - glm::dvec3(m.pos[m.tri[id].x]);
     glm::dvec3 e2 = glm::dvec3(m.pos[m.tri[id].z]) - glm::dvec3(m.pos[m.tri[id].x]);
     bool degen = glm::cross(e1, e2) == glm::dvec3(0.0);
-    EXPECT_EQ(t.v0.x, m.pos[m.tri[id].x].x);
-    EXPECT_EQ(t.v1.y, m.pos[degen ? m.tri[id].x : m.tri[id].y].y);
-    EXPECT_EQ(t.v2.z, m.pos[degen ? m.tri[id].x : m.tri[id].z].z);
+    const glm::uvec3& in = m.tri[id];
+    EXPECT_EQ(spmmrt::bvh_tri_pos(t, 0), m.pos[in.x]);
+    EXPECT_EQ(spmmrt::bvh_tri_pos(t, 1), m.pos[degen ? in.x : in.y]);
+    EXPECT_EQ(spmmrt::bvh_tri_pos(t, 2), m.pos[degen ? in.x : in.z]);
   }
   for (size_t i = 0; i < seen.size(); ++i) EXPECT_EQ(seen[i], 1) << "triangle " << i;
   auto inside = [](const float4& lo, const float4& hi, float x, float y, float z) {
@@ -106,8 +107,10 @@ void check_structure(const Mesh& m, const BvhData& b, int max_leaf) {
         ASSERT_LE(idx + cnt, b.tris.size());
         leaf_tris += cnt;
         for (uint32_t t = idx; t < idx + cnt; ++t)
-          for (const float4* v : {&b.tris[t].v0, &b.tris[t].v1, &b.tris[t].v2})
-            EXPECT_TRUE(inside(lo, hi, v->x, v->y, v->z)) << "node " << ni << " tri " << t;
+          for (int k = 0; k < 3; ++k) {
+            const glm::vec3 v = spmmrt::bvh_tri_pos(b.tris[t], k);
+            EXPECT_TRUE(inside(lo, hi, v.x, v.y, v.z)) << "node " << ni << " tri " << t;
+          }
       } else {
         ASSERT_LT(idx, b.nodes.size());
         EXPECT_GT(idx, ni);  // depth-first order
@@ -134,7 +137,7 @@ void check_structure8(const Mesh& m, const BvhData& b, int max_leaf) {
   ASSERT_FALSE(b.nodes8.empty());
   ASSERT_EQ(b.tris.size(), m.tri.size());
   std::vector<int> seen(m.tri.size(), 0), node_refs(b.nodes8.size(), 0);
-  for (const BvhTri& t : b.tris) seen.at(ubits(t.v0.w))++;
+  for (const BvhTri& t : b.tris) seen.at(t.id)++;
   for (size_t i = 0; i < seen.size(); ++i) EXPECT_EQ(seen[i], 1) << "triangle " << i;
   size_t leaf_tris = 0;
   for (size_t ni = 0; ni < b.nodes8.size(); ++ni) {
@@ -144,25 +147,27 @@ void check_structure8(const Mesh& m, const BvhData& b, int max_leaf) {
       auto in = [&](float x, float y, float z) {
         return x >= lo.x && x <= hi.x && y >= lo.y && y <= hi.y && z >= lo.z && z <= hi.z;
       };
-      if (n.child[k] == BVH_INVALID) {
-        EXPECT_EQ(n.count[k], 0u);
+      const uint32_t cnt = bvh8_lane_count(n.lane[k]), idx = bvh8_lane_index(n.lane[k]);
+      if (n.lane[k] == BVH_INVALID) {
         EXPECT_TRUE(lo.x > hi.x);
         continue;
       }
-      if (n.count[k] > 0) {
-        EXPECT_LE(n.count[k], uint32_t(std::max(max_leaf, spmmrt::BvhBuildOptions{}.merge_leaf)));
-        ASSERT_LE(n.child[k] + n.count[k], b.tris.size());
-        leaf_tris += n.count[k];
-        for (uint32_t t = n.child[k]; t < n.child[k] + n.count[k]; ++t)
-          for (const float4* v : {&b.tris[t].v0, &b.tris[t].v1, &b.tris[t].v2})
-            EXPECT_TRUE(in(v->x, v->y, v->z));
+      if (cnt > 0) {
+        EXPECT_LE(cnt, uint32_t(std::max(max_leaf, spmmrt::BvhBuildOptions{}.merge_leaf)));
+        ASSERT_LE(idx + cnt, b.tris.size());
+        leaf_tris += cnt;
+        for (uint32_t t = idx; t < idx + cnt; ++t)
+          for (int j = 0; j < 3; ++j) {
+            const glm::vec3 v = spmmrt::bvh_tri_pos(b.tris[t], j);
+            EXPECT_TRUE(in(v.x, v.y, v.z));
+          }
       } else {
-        ASSERT_LT(n.child[k], b.nodes8.size());
-        EXPECT_GT(n.child[k], ni);
-        node_refs[n.child[k]]++;
-        const BvhNode8& c = b.nodes8[n.child[k]];
+        ASSERT_LT(idx, b.nodes8.size());
+        EXPECT_GT(idx, ni);
+        node_refs[idx]++;
+        const BvhNode8& c = b.nodes8[idx];
         for (int j = 0; j < 8; ++j)
-          if (c.child[j] != BVH_INVALID) {
+          if (c.lane[j] != BVH_INVALID) {
             EXPECT_TRUE(in(c.lox.s[j], c.loy.s[j], c.loz.s[j]) && in(c.hix.s[j], c.hiy.s[j], c.hiz.s[j]));
           }
       }
@@ -612,7 +617,8 @@ TEST(BvhWide8, MergedLeavesCutMemoryAndStayExact) {
   EXPECT_LT(merged.bytes_per_triangle(), plain.bytes_per_triangle() - 10.0);
   uint32_t widest = 0;
   for (const BvhNode8& n : merged.nodes8)
-    for (int k = 0; k < 8; ++k) widest = std::max(widest, n.count[k]);
+    for (int k = 0; k < 8; ++k)
+      if (n.lane[k] != BVH_INVALID) widest = std::max(widest, bvh8_lane_count(n.lane[k]));
   EXPECT_GT(widest, 4u);  // some leaves were merged beyond max_leaf
   EXPECT_LE(widest, 8u);
   int hits = 0;
@@ -625,10 +631,13 @@ TEST(BvhWide8, MergedLeavesCutMemoryAndStayExact) {
   o.merge_ratio = 1.0;
   BvhData g = build_bvh(grid.pos, grid.tri, o);
   for (const BvhNode8& n : g.nodes8)
-    for (int k = 0; k < 8; ++k) EXPECT_LE(n.count[k], uint32_t(o.max_leaf));
+    for (int k = 0; k < 8; ++k)
+      if (n.lane[k] != BVH_INVALID) {
+        EXPECT_LE(bvh8_lane_count(n.lane[k]), uint32_t(o.max_leaf));
+      }
   o.merge_ratio = -1;
   EXPECT_THROW(build_bvh(grid.pos, grid.tri, o), std::invalid_argument);
   o.merge_ratio = 1.5;
-  o.merge_leaf = 17;
+  o.merge_leaf = 16;
   EXPECT_THROW(build_bvh(grid.pos, grid.tri, o), std::invalid_argument);
 }

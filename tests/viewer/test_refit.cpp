@@ -49,11 +49,11 @@ void expect_contained(const std::vector<BvhNode2>& nodes, const std::vector<BvhT
       const float4& mx = side ? n.rmax : n.lmax;
       uint32_t idx = ubits(mn.w), cnt = ubits(mx.w);
       if (cnt > 0) {
-        for (uint32_t i = idx; i < idx + cnt; ++i) {
-          ASSERT_TRUE(inside(mn, mx, tris[i].v0));
-          ASSERT_TRUE(inside(mn, mx, tris[i].v1));
-          ASSERT_TRUE(inside(mn, mx, tris[i].v2));
-        }
+        for (uint32_t i = idx; i < idx + cnt; ++i)
+          for (int k = 0; k < 3; ++k) {
+            const glm::vec3 v = spmmrt::bvh_tri_pos(tris[i], k);
+            ASSERT_TRUE(inside(mn, mx, make_float4(v.x, v.y, v.z, 0.f)));
+          }
       } else if (idx != BVH_INVALID) {
         const BvhNode2& c = nodes[idx];
         auto child_inside = [&](const float4& cmn, const float4& cmx) {
