@@ -27,7 +27,7 @@ struct BvhBuildOptions {
   int merge_leaf = 8;
   // ... provided its leaf cost (triangle count) is at most merge_ratio x the subtree's SAH cost
   // (C_trav = C_isect = 1): large non-overlapping triangles stay split.
-  double merge_ratio = 1.5;
+  double merge_ratio = 1.2;
   int threads = 0;    // 0 = std::thread::hardware_concurrency()
 };
 

@@ -41,6 +41,9 @@ struct RenderSettings {
   // stage, queues in between, exact per-stage device times) or "auto" (the device policy's).
   std::string pipeline = "auto";
   int wavefront_tile = 0;      // pixels per wavefront pass; 0 = as many as the queue budget allows
+  // Wide8 BVH leaf merging (BvhBuildOptions::merge_ratio); < 0 = the builder's default. Larger
+  // merges more: less memory per triangle, more triangle tests per leaf.
+  double bvh_merge_ratio = -1;
 };
 
 // Statistics of the frames since the last reset or stats reset (statistics JSON fields).

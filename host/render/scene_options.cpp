@@ -29,6 +29,10 @@ void add_scene_options(CLI::App* cmd, SceneOptions& o) {
                   "mega (one kernel per frame), wavefront (one kernel per stage with queues; exact "
                   "per-stage device times in --stats) or auto (the device policy's choice)")
       ->check(CLI::IsMember({"mega", "wavefront", "auto"}));
+  cmd->add_option("--bvh-merge-ratio", o.bvh_merge_ratio,
+                  "CPU (Wide8) BVH: merge subtrees of <= 8 triangles into one leaf where that costs at most "
+                  "RATIO x their SAH cost (0 = no merging; larger = less memory, more triangle tests)")
+      ->check(CLI::Range(0.0, 1e6));
   cmd->add_option("--res", o.res, "resolution WxH")->capture_default_str()->check([](const std::string& v) {
     int w = 0, h = 0;
     try {
@@ -65,6 +69,7 @@ RenderSettings render_settings(const SceneOptions& o) {
   rs.spmm_images = o.spmm_tables == "auto" ? -1 : o.spmm_tables == "images" ? 1 : 0;
   rs.spmm_hemicube = o.hemicube;
   rs.pipeline = o.pipeline;
+  rs.bvh_merge_ratio = o.bvh_merge_ratio;
   return rs;
 }
 

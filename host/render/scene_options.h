@@ -23,6 +23,7 @@ struct SceneOptions {
   std::string spmm_tables = "auto";    // auto / buffers / images
   bool hemicube = false;
   std::string pipeline = "auto";       // mega / wavefront / auto
+  double bvh_merge_ratio = -1;        // Wide8 leaf merging (RenderSettings::bvh_merge_ratio); < 0 = default
   std::string res = "512x512";
   uint32_t seed = 0;
   int camera = -1;

@@ -5,6 +5,7 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <cmath>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -77,6 +78,36 @@ TEST_F(Cli, WavefrontPipelineReportsItsStages) {
     EXPECT_TRUE(j["device_ms_per_stage"].contains(st)) << st;
   EXPECT_FALSE(j["device_ms_per_stage"].contains("render_frame"));
   EXPECT_EQ(run("render --pipeline hybrid -o " + kTmp + "/h.png").code, 1);  // CLI11 IsMember
+}
+
+TEST_F(Cli, BvhMergeRatioTradesMemoryNotTheImage) {
+  // --bvh-merge-ratio: the CPU BVH merges small subtrees into leaves. The hits are the same
+  // triangles (the image agrees but for ties on shared edges), the memory per triangle drops
+  // (statistics "bvh"), and a negative ratio is a usage error.
+  const std::string bunny = std::string(SPMMRT_SHARED_SCENES) + "/stanford-bunny/stanford-bunny.gltf";
+  double bpt[2];
+  spmmrt::Image img[2];
+  const char* ratio[2] = {"0", "1.5"};
+  for (int k = 0; k < 2; ++k) {
+    std::string out = kTmp + "/merge" + std::to_string(k) + ".exr", stats = kTmp + "/merge" + std::to_string(k) + ".json";
+    Result r = run("render " + bunny + " --spp 2 --res 48x48 --seed 3 --quiet --bvh-merge-ratio " + ratio[k] +
+                   " -o " + out + " --stats " + stats);
+    ASSERT_EQ(r.code, 0) << r.output;
+    std::ifstream f(stats);
+    nlohmann::json j = nlohmann::json::parse(f);
+    bpt[k] = j["bvh"]["bytes_per_triangle"].get<double>();
+    img[k] = spmmrt::read_image(out);
+  }
+  EXPECT_LT(bpt[1], 64.0);
+  EXPECT_GT(bpt[0], bpt[1] + 10.0);
+  ASSERT_EQ(img[0].pixels.size(), img[1].pixels.size());
+  double diff = 0, sum = 0;
+  for (size_t i = 0; i < img[0].pixels.size(); ++i) {
+    diff += std::fabs(double(img[0].pixels[i]) - img[1].pixels[i]);
+    sum += std::fabs(double(img[0].pixels[i]));
+  }
+  EXPECT_LT(diff, 1e-4 * sum);
+  EXPECT_EQ(run("render --bvh-merge-ratio -1 -o " + kTmp + "/m.png").code, 1);
 }
 
 TEST_F(Cli, ExrOutputIsLinearFloat) {
