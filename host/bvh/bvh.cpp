@@ -10,7 +10,9 @@
 #include <cmath>
 #include <cstddef>
 #include <cstring>
-#include <future>
+#include <condition_variable>
+#include <deque>
+#include <mutex>
 #include <limits>
 #include <memory>
 #include <stdexcept>
@@ -113,18 +115,82 @@ struct BinMap {
   }
 };
 
+// A subtree to build: refs[start, start + count) with its box and centroid (lo + hi) box, into
+// the node slot `self` (reserved by the parent, so that any thread can build it).
+struct Task {
+  uint32_t self, start, count;
+  int depth;
+  VBox box, cbox;
+};
+
+// Top-down build on `threads` threads. The right child of every large node becomes a task in a
+// shared deque while its builder goes on with the left child; idle threads take the oldest
+// (largest) task from the front. Every node's slot is reserved before its children's, so the
+// subtree costs are filled in afterwards by one reverse sweep (children have larger indices).
 struct Builder {
   std::vector<Ref>& refs;
   int max_leaf;
   int bins;
-  std::atomic<int> spare_threads;
+  int threads;
   std::unique_ptr<BNode[]> pool;  // 2N - 1 nodes at most
   std::atomic<uint32_t> used{0};
+  std::mutex mu;
+  std::condition_variable cv;
+  std::deque<Task> tasks;
+  int busy = 0;  // threads holding a task (under mu)
 
-  // Builds the subtree over refs[start, start + count) whose box and centroid (lo + hi) box
-  // are given; returns its node index.
-  uint32_t build(uint32_t start, uint32_t count, const VBox& box, const VBox& cbox, int depth) {
-    const uint32_t self = used.fetch_add(1, std::memory_order_relaxed);
+  Builder(std::vector<Ref>& r, int leaf, int nbins, int nthreads)
+      : refs(r), max_leaf(leaf), bins(nbins), threads(nthreads), pool(new BNode[2 * r.size()]) {}
+
+  uint32_t reserve() { return used.fetch_add(1, std::memory_order_relaxed); }
+
+  // Builds the tree over all references; returns the root's node index (0).
+  uint32_t run(const VBox& box, const VBox& cbox) {
+    const uint32_t root = reserve();
+    tasks.push_back({root, 0, uint32_t(refs.size()), 0, box, cbox});
+    std::vector<std::thread> helpers;
+    for (int t = 1; t < threads; ++t) helpers.emplace_back([this] { work(); });
+    work();
+    for (std::thread& t : helpers) t.join();
+    // Subtree SAH costs, bottom-up.
+    for (uint32_t i = used.load(); i-- > 0;) {
+      BNode& n = pool[i];
+      if (n.count > 0) continue;
+      const BNode &l = pool[n.kid[0]], &r = pool[n.kid[1]];
+      const float a = 0.5f * n.area;
+      n.cost = a > 0.f ? 1.f + 0.5f * (l.area * l.cost + r.area * r.cost) / a : 1.f + std::max(l.cost, r.cost);
+    }
+    return root;
+  }
+
+  void work() {
+    std::unique_lock<std::mutex> lock(mu);
+    for (;;) {
+      cv.wait(lock, [this] { return !tasks.empty() || busy == 0; });
+      if (tasks.empty()) break;  // nothing queued and nobody left to queue more
+      Task t = tasks.front();
+      tasks.pop_front();
+      ++busy;
+      lock.unlock();
+      build(t);
+      lock.lock();
+      --busy;
+      if (busy == 0 && tasks.empty()) cv.notify_all();
+    }
+  }
+
+  void spawn(const Task& t) {
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      tasks.push_back(t);
+    }
+    cv.notify_one();
+  }
+
+  void build(const Task& t) {
+    const uint32_t self = t.self, start = t.start, count = t.count;
+    const int depth = t.depth;
+    const VBox &box = t.box, &cbox = t.cbox;
     BNode& node = pool[self];
     for (int a = 0; a < 3; ++a) {
       node.lo[a] = box.lo[a];
@@ -138,7 +204,6 @@ struct Builder {
     auto make_leaf = [&] {
       node.count = count;
       node.cost = float(count);
-      return self;
     };
     if (count == 1) return make_leaf();
     const float leaf_cost = float(count);  // C_isect * N
@@ -262,25 +327,18 @@ struct Builder {
         (i < mid ? lc : rc).grow(c, c);
       }
     }
-    uint32_t nl = mid - start, nr = count - nl;
-    uint32_t kl, kr;
-    if (nl > kParallelMin && nr > kParallelMin && spare_threads.fetch_sub(1) > 0) {
-      auto fut = std::async(std::launch::async, [&] { return build(start, nl, lb, lc, depth + 1); });
-      kr = build(mid, nr, rb, rc, depth + 1);
-      kl = fut.get();
-      spare_threads.fetch_add(1);
+    const uint32_t nl = mid - start, nr = count - nl;
+    const uint32_t kl = reserve(), kr = reserve();
+    node.kid[0] = kl;
+    node.kid[1] = kr;
+    const Task left{kl, start, nl, depth + 1, lb, lc}, right{kr, mid, nr, depth + 1, rb, rc};
+    if (threads > 1 && nr >= kParallelMin) {
+      spawn(right);
+      build(left);
     } else {
-      if (nl > kParallelMin && nr > kParallelMin) spare_threads.fetch_add(1);
-      kl = build(start, nl, lb, lc, depth + 1);
-      kr = build(mid, nr, rb, rc, depth + 1);
+      build(left);
+      build(right);
     }
-    BNode& n = pool[self];
-    n.kid[0] = kl;
-    n.kid[1] = kr;
-    const BNode &l = pool[kl], &rr = pool[kr];
-    n.cost = area > 0.f ? 1.f + (lb.half_area() * l.cost + rb.half_area() * rr.cost) / area
-                        : 1.f + std::max(l.cost, rr.cost);
-    return self;
   }
 };
 
@@ -497,9 +555,8 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
     out.depth = 1;
   } else {
     int threads = opts.threads > 0 ? opts.threads : int(std::max(1u, std::thread::hardware_concurrency()));
-    Builder b{refs, opts.max_leaf, opts.bins, {threads - 1},
-              std::unique_ptr<BNode[]>(new BNode[2 * refs.size()])};
-    const BNode* root = &b.pool[b.build(0, uint32_t(refs.size()), root_box, root_cbox, 0)];
+    Builder b(refs, opts.max_leaf, opts.bins, threads);
+    const BNode* root = &b.pool[b.run(root_box, root_cbox)];
     float ra = root->area;
     double inv = ra > 0.f ? 1.0 / double(ra) : 0.0;
     out.bounds_min = root->box().lo;
