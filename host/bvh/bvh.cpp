@@ -422,19 +422,20 @@ struct Flattener {
   // Wide8: collapses the binary tree below inner node n into one 8-wide node (Wald et al. 2008,
   // "Getting Rid of Packets": repeatedly open the child with the largest surface area), emits it
   // at out.nodes8[slot] and recurses depth first. level = depth of n in the wide tree.
-  void flatten8(const BNode& n, uint32_t slot, uint32_t level) {
-    out.depth = std::max(out.depth, level + 1);
-    out.sah_cost += double(n.area) * inv_root_area;
-    const BNode* kids[8] = {&pool[n.kid[0]], &pool[n.kid[1]]};
+  bool mergeable(const BNode* k) const {
+    return k->size <= merge_leaf && float(k->size) <= merge_ratio * k->cost;
+  }
+
+  // The children of the wide node made from binary inner node n; returns their number.
+  int collapse8(const BNode& n, const BNode* kids[8]) const {
+    kids[0] = &pool[n.kid[0]];
+    kids[1] = &pool[n.kid[1]];
     int nk = 2;
     // Open the largest-area child that must stay inner (more than merge_leaf triangles) first;
     // once none is left, spend the remaining lanes on the small inner children (largest first),
     // which costs no extra node. Inner children of at most merge_leaf triangles that are not
     // opened become one leaf lane over their contiguous triangle range.
     auto inner = [](const BNode* k) { return k->count == 0; };
-    auto mergeable = [this](const BNode* k) {
-      return k->size <= merge_leaf && float(k->size) <= merge_ratio * k->cost;
-    };
     while (nk < 8) {
       int pick = -1;
       bool pick_big = false;
@@ -454,10 +455,18 @@ struct Flattener {
       kids[pick] = &pool[open->kid[0]];
       kids[nk++] = &pool[open->kid[1]];
     }
+    return nk;
+  }
+
+  void flatten8(const BNode& n, uint32_t slot, uint32_t level) {
+    out.depth = std::max(out.depth, level + 1);
+    out.sah_cost += double(n.area) * inv_root_area;
+    const BNode* kids[8];
+    const int nk = collapse8(n, kids);
     for (int k = 0; k < 8; ++k) set_lane(slot, k, Box(), BVH_INVALID, 0);
     for (int k = 0; k < nk; ++k) {
       const BNode& c = *kids[k];
-      if (c.count > 0 || mergeable(&c)) {
+      if (leaf8(c)) {
         uint32_t first = emit_leaf(c);
         set_lane(slot, k, c.box(), first, c.size);
       } else {
@@ -466,6 +475,58 @@ struct Flattener {
         set_lane(slot, k, c.box(), cs, 0);
         flatten8(c, cs, level + 1);
       }
+    }
+  }
+
+  bool leaf8(const BNode& c) const { return c.count > 0 || mergeable(&c); }
+
+  // flatten8 of the root on `threads` threads: the root's inner lanes are flattened into
+  // separate node arrays (each with its own sums, one per lane, whatever the thread count, so
+  // that the result does not depend on it), then appended in lane order with their inner lane
+  // indices shifted. The collapse is bound by cache misses on the binary nodes, so the second
+  // thread hides half of them.
+  void flatten8_root(const BNode& root, int threads) {
+    out.depth = std::max(out.depth, 2u);
+    out.sah_cost += double(root.area) * inv_root_area;
+    const BNode* kids[8];
+    const int nk = collapse8(root, kids);
+    for (int k = 0; k < 8; ++k) set_lane(0, k, Box(), BVH_INVALID, 0);
+    std::vector<BvhData> sub(static_cast<size_t>(nk));
+    std::vector<int> jobs;
+    for (int k = 0; k < nk; ++k) {
+      if (leaf8(*kids[k])) {
+        set_lane(0, k, kids[k]->box(), emit_leaf(*kids[k]), kids[k]->size);
+      } else {
+        jobs.push_back(k);
+      }
+    }
+    // Largest subtrees first, taken by the threads in turn.
+    std::sort(jobs.begin(), jobs.end(), [&](int a, int b) { return kids[a]->size > kids[b]->size; });
+    std::atomic<size_t> next{0};
+    auto worker = [&] {
+      for (size_t j; (j = next.fetch_add(1)) < jobs.size();) {
+        const int k = jobs[j];
+        Flattener f{refs, pool, pos, tri, sub[size_t(k)], inv_root_area, merge_leaf, merge_ratio};
+        sub[size_t(k)].nodes8.emplace_back();
+        f.flatten8(*kids[k], 0, 2);
+      }
+    };
+    std::vector<std::thread> helpers;
+    for (int t = 1; t < std::min(threads, int(jobs.size())); ++t) helpers.emplace_back(worker);
+    worker();
+    for (std::thread& t : helpers) t.join();
+    for (int k = 0; k < nk; ++k) {
+      if (leaf8(*kids[k])) continue;
+      BvhData& d = sub[size_t(k)];
+      const uint32_t offset = uint32_t(out.nodes8.size());
+      for (BvhNode8& n : d.nodes8)
+        for (uint32_t& lane : n.lane)
+          if (lane != BVH_INVALID && bvh8_lane_count(lane) == 0) lane = bvh8_lane(bvh8_lane_index(lane) + offset, 0);
+      out.nodes8.insert(out.nodes8.end(), d.nodes8.begin(), d.nodes8.end());
+      set_lane(0, k, kids[k]->box(), offset, 0);
+      out.sah_cost += d.sah_cost;
+      out.leaves += d.leaves;
+      out.depth = std::max(out.depth, d.depth);
     }
   }
 
@@ -561,8 +622,8 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
     double inv = ra > 0.f ? 1.0 / double(ra) : 0.0;
     out.bounds_min = root->box().lo;
     out.bounds_max = root->box().hi;
-    // The triangles are written by other threads while this one flattens the nodes (they
-    // share only read-only inputs).
+    // The triangles are written by another thread while the nodes are flattened (both only
+    // read the references and the pool).
     std::thread emitter;
     if (threads > 1 && refs.size() >= kParallelMin)
       emitter = std::thread(emit_triangles, std::cref(refs), std::cref(positions), std::cref(triangles),
@@ -580,7 +641,7 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
         f.set_lane(0, 0, root->box(), first, root->count);
         out.depth = 2;
       } else {
-        f.flatten8(*root, 0, 1);
+        f.flatten8_root(*root, threads);
       }
     } else {
       out.nodes.reserve(std::max<size_t>(1, (b.used.load() - 1) / 2));  // the inner binary nodes

@@ -228,9 +228,17 @@ TEST_P(BvhP, ParallelLargeSoup) {
   check_any(m, b2, o.max_leaf);
   o.threads = 1;
   BvhData b1 = build_bvh(m.pos, m.tri, o);
-  // The split decisions do not depend on threads: identical trees.
-  EXPECT_EQ(b1.nodes.size(), b2.nodes.size());
-  EXPECT_DOUBLE_EQ(b1.sah_cost, b2.sah_cost);
+  // Neither the split decisions nor the layout depend on threads (task deque, parallel
+  // Wide8 flattening, triangles written by another thread): byte-identical arrays.
+  ASSERT_EQ(b1.nodes.size(), b2.nodes.size());
+  ASSERT_EQ(b1.nodes8.size(), b2.nodes8.size());
+  ASSERT_EQ(b1.tris.size(), b2.tris.size());
+  EXPECT_EQ(std::memcmp(b1.nodes.data(), b2.nodes.data(), b1.nodes.size() * sizeof(BvhNode2)), 0);
+  EXPECT_EQ(std::memcmp(b1.nodes8.data(), b2.nodes8.data(), b1.nodes8.size() * sizeof(BvhNode8)), 0);
+  EXPECT_EQ(std::memcmp(b1.tris.data(), b2.tris.data(), b1.tris.size() * sizeof(BvhTri)), 0);
+  EXPECT_EQ(b1.sah_cost, b2.sah_cost);
+  EXPECT_EQ(b1.depth, b2.depth);
+  EXPECT_EQ(b1.leaves, b2.leaves);
   std::vector<Ray> rays = random_rays(m, 100, rng);
   expect_matches_brute(m, b2, rays);
 }
