@@ -125,41 +125,58 @@ struct Task {
 
 // Top-down build on `threads` threads. The right child of every large node becomes a task in a
 // shared deque while its builder goes on with the left child; idle threads take the oldest
-// (largest) task from the front. Every node's slot is reserved before its children's, so the
-// subtree costs are filled in afterwards by one reverse sweep (children have larger indices).
+// (largest) task from the front. Node slots come from per-task blocks of the pool (one atomic
+// per block instead of per node: the two threads' node counter was a contended cache line). A
+// subtree's SAH cost is set when its builder returns, except above children built by another
+// task: those nodes are finished afterwards, deepest first.
 struct Builder {
   std::vector<Ref>& refs;
   int max_leaf;
   int bins;
   int threads;
-  std::unique_ptr<BNode[]> pool;  // 2N - 1 nodes at most
-  std::atomic<uint32_t> used{0};
+  std::unique_ptr<BNode[]> pool;  // 2N - 1 nodes plus one partly used block per task
+  std::atomic<uint32_t> used{1};  // slot 0 is the root
+  static constexpr uint32_t kBlock = 256;
+  struct Slots {
+    uint32_t next = 0, end = 0;
+  };
+  std::vector<std::pair<int, uint32_t>> pending;  // (depth, node) whose cost waits (under mu)
   std::mutex mu;
   std::condition_variable cv;
   std::deque<Task> tasks;
   int busy = 0;  // threads holding a task (under mu)
 
   Builder(std::vector<Ref>& r, int leaf, int nbins, int nthreads)
-      : refs(r), max_leaf(leaf), bins(nbins), threads(nthreads), pool(new BNode[2 * r.size()]) {}
+      : refs(r), max_leaf(leaf), bins(nbins), threads(nthreads),
+        pool(new BNode[2 * r.size() + (r.size() / kParallelMin + 2) * kBlock]) {}
 
-  uint32_t reserve() { return used.fetch_add(1, std::memory_order_relaxed); }
+  // Two consecutive slots for the children of a node.
+  uint32_t reserve2(Slots& sl) {
+    if (sl.next + 2 > sl.end) {
+      sl.next = used.fetch_add(kBlock, std::memory_order_relaxed);
+      sl.end = sl.next + kBlock;
+    }
+    sl.next += 2;
+    return sl.next - 2;
+  }
+
+  void set_cost(BNode& n) const {
+    const BNode &l = pool[n.kid[0]], &r = pool[n.kid[1]];
+    const float a = 0.5f * n.area;
+    n.cost = a > 0.f ? 1.f + 0.5f * (l.area * l.cost + r.area * r.cost) / a : 1.f + std::max(l.cost, r.cost);
+  }
 
   // Builds the tree over all references; returns the root's node index (0).
   uint32_t run(const VBox& box, const VBox& cbox) {
-    const uint32_t root = reserve();
+    const uint32_t root = 0;
     tasks.push_back({root, 0, uint32_t(refs.size()), 0, box, cbox});
     std::vector<std::thread> helpers;
     for (int t = 1; t < threads; ++t) helpers.emplace_back([this] { work(); });
     work();
     for (std::thread& t : helpers) t.join();
-    // Subtree SAH costs, bottom-up.
-    for (uint32_t i = used.load(); i-- > 0;) {
-      BNode& n = pool[i];
-      if (n.count > 0) continue;
-      const BNode &l = pool[n.kid[0]], &r = pool[n.kid[1]];
-      const float a = 0.5f * n.area;
-      n.cost = a > 0.f ? 1.f + 0.5f * (l.area * l.cost + r.area * r.cost) / a : 1.f + std::max(l.cost, r.cost);
-    }
+    // The costs that waited for another task's subtree, deepest first.
+    std::sort(pending.begin(), pending.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+    for (const auto& p : pending) set_cost(pool[p.second]);
     return root;
   }
 
@@ -172,7 +189,8 @@ struct Builder {
       tasks.pop_front();
       ++busy;
       lock.unlock();
-      build(t);
+      Slots sl;
+      build(t, sl);
       lock.lock();
       --busy;
       if (busy == 0 && tasks.empty()) cv.notify_all();
@@ -187,7 +205,8 @@ struct Builder {
     cv.notify_one();
   }
 
-  void build(const Task& t) {
+  // Returns whether the subtree's cost is final (false: a descendant is another task's).
+  bool build(const Task& t, Slots& sl) {
     const uint32_t self = t.self, start = t.start, count = t.count;
     const int depth = t.depth;
     const VBox &box = t.box, &cbox = t.cbox;
@@ -204,6 +223,7 @@ struct Builder {
     auto make_leaf = [&] {
       node.count = count;
       node.cost = float(count);
+      return true;
     };
     if (count == 1) return make_leaf();
     const float leaf_cost = float(count);  // C_isect * N
@@ -328,17 +348,26 @@ struct Builder {
       }
     }
     const uint32_t nl = mid - start, nr = count - nl;
-    const uint32_t kl = reserve(), kr = reserve();
+    const uint32_t kl = reserve2(sl), kr = kl + 1;
     node.kid[0] = kl;
     node.kid[1] = kr;
     const Task left{kl, start, nl, depth + 1, lb, lc}, right{kr, mid, nr, depth + 1, rb, rc};
+    bool final_cost;
     if (threads > 1 && nr >= kParallelMin) {
       spawn(right);
-      build(left);
+      build(left, sl);
+      final_cost = false;
     } else {
-      build(left);
-      build(right);
+      const bool fl = build(left, sl);
+      final_cost = build(right, sl) && fl;
     }
+    if (final_cost) {
+      set_cost(pool[self]);
+    } else {
+      std::lock_guard<std::mutex> lock(mu);
+      pending.push_back({depth, self});
+    }
+    return final_cost;
   }
 };
 
