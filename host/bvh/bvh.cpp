@@ -101,7 +101,8 @@ static_assert(std::is_trivially_default_constructible<BNode>::value, "BNode pool
 // Below this depth the SAH split is used; beyond it object-median splits bound the depth
 // (<= kMedianDepth + log2(N) levels), so the 64-entry traversal stack cannot overflow.
 constexpr int kMedianDepth = 30;
-constexpr size_t kParallelMin = 4096;  // subtrees at least this large may run on a new thread
+constexpr size_t kParallelMin = 4096;
+constexpr size_t kParallelMeshMin = 32768;  // smaller meshes are built on one thread  // subtrees at least this large may run on a new thread
 constexpr int kMaxBins = 64;
 
 // Maps twice-centroids to bins along all three axes at once: bin = (c2 - lo) * scale, clamped.
@@ -645,6 +646,7 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
     out.depth = 1;
   } else {
     int threads = opts.threads > 0 ? opts.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+    if (refs.size() < kParallelMeshMin) threads = 1;  // starting threads costs more than they save
     Builder b(refs, opts.max_leaf, opts.bins, threads);
     const BNode* root = &b.pool[b.run(root_box, root_cbox)];
     float ra = root->area;
