@@ -12,6 +12,7 @@
 #include <cstring>
 #include <condition_variable>
 #include <deque>
+#include <exception>
 #include <mutex>
 #include <limits>
 #include <memory>
@@ -104,16 +105,52 @@ constexpr int kMedianDepth = 30;
 constexpr size_t kParallelMin = 4096;
 constexpr size_t kParallelMeshMin = 32768;  // smaller meshes are built on one thread  // subtrees at least this large may run on a new thread
 constexpr int kMaxBins = 64;
+constexpr float kMaxCoordinate = 1e37f;  // |x| above this is rejected (sums of 4 stay finite)
 
 // Maps twice-centroids to bins along all three axes at once: bin = (c2 - lo) * scale, clamped.
 struct BinMap {
   v4 lo, scale;
   int last;
   i4 bins(v4 c2) const {
-    i4 b = __builtin_convertvector((c2 - lo) * scale, i4);
+    v4 f = (c2 - lo) * scale;
+    f = f > 0.f ? f : 0.f;  // also maps NaN to bin 0: never a negative index
+    i4 b = __builtin_convertvector(f, i4);
     i4 l = {last, last, last, last};
     return b < l ? b : l;
   }
+};
+
+// Threads that are always joined (also when the code that started them throws), and whose
+// first exception is rethrown by join(): a failure in a builder thread (say bad_alloc on a huge
+// mesh) becomes an exception of build_bvh, never std::terminate.
+class ThreadGroup {
+ public:
+  ~ThreadGroup() { join_all(); }
+  template <class F>
+  void run(F f) {
+    threads_.emplace_back([this, f] {
+      try {
+        f();
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(mu_);
+        if (!error_) error_ = std::current_exception();
+      }
+    });
+  }
+  void join() {
+    join_all();
+    if (error_) std::rethrow_exception(error_);
+  }
+
+ private:
+  void join_all() {
+    for (std::thread& t : threads_)
+      if (t.joinable()) t.join();
+    threads_.clear();
+  }
+  std::vector<std::thread> threads_;
+  std::mutex mu_;
+  std::exception_ptr error_;
 };
 
 // A subtree to build: refs[start, start + count) with its box and centroid (lo + hi) box, into
@@ -135,7 +172,8 @@ struct Builder {
   int max_leaf;
   int bins;
   int threads;
-  std::unique_ptr<BNode[]> pool;  // 2N - 1 nodes plus one partly used block per task
+  size_t capacity;                // 2N - 1 nodes plus one partly used block per task
+  std::unique_ptr<BNode[]> pool;
   std::atomic<uint32_t> used{1};  // slot 0 is the root
   static constexpr uint32_t kBlock = 256;
   struct Slots {
@@ -146,16 +184,26 @@ struct Builder {
   std::condition_variable cv;
   std::deque<Task> tasks;
   int busy = 0;  // threads holding a task (under mu)
+  bool failed = false;  // a task threw: everybody stops (under mu)
+  std::exception_ptr error;  // its exception (under mu)
+  // Tasks are limited to N / kParallelMin (beyond, subtrees are built inline; the tree does not
+  // change), so the last, partly used block of each task fits the pool's spare blocks.
+  std::atomic<int64_t> spawn_budget;
 
   Builder(std::vector<Ref>& r, int leaf, int nbins, int nthreads)
       : refs(r), max_leaf(leaf), bins(nbins), threads(nthreads),
-        pool(new BNode[2 * r.size() + (r.size() / kParallelMin + 2) * kBlock]) {}
+        capacity(2 * r.size() + (r.size() / kParallelMin + 2) * kBlock),
+        pool(new BNode[capacity]),
+        spawn_budget(int64_t(r.size() / kParallelMin)) {}
 
   // Two consecutive slots for the children of a node.
   uint32_t reserve2(Slots& sl) {
     if (sl.next + 2 > sl.end) {
       sl.next = used.fetch_add(kBlock, std::memory_order_relaxed);
       sl.end = sl.next + kBlock;
+      // Cannot happen with the spawn budget; checked so that a mistake is an exception, not a
+      // write past the pool.
+      if (sl.end > capacity) throw std::logic_error("build_bvh: node pool exhausted");
     }
     sl.next += 2;
     return sl.next - 2;
@@ -171,10 +219,13 @@ struct Builder {
   uint32_t run(const VBox& box, const VBox& cbox) {
     const uint32_t root = 0;
     tasks.push_back({root, 0, uint32_t(refs.size()), 0, box, cbox});
-    std::vector<std::thread> helpers;
-    for (int t = 1; t < threads; ++t) helpers.emplace_back([this] { work(); });
-    work();
-    for (std::thread& t : helpers) t.join();
+    {
+      ThreadGroup helpers;
+      for (int t = 1; t < threads; ++t) helpers.run([this] { work(); });
+      work();
+      helpers.join();
+    }
+    if (error) std::rethrow_exception(error);
     // The costs that waited for another task's subtree, deepest first.
     std::sort(pending.begin(), pending.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
     for (const auto& p : pending) set_cost(pool[p.second]);
@@ -184,14 +235,23 @@ struct Builder {
   void work() {
     std::unique_lock<std::mutex> lock(mu);
     for (;;) {
-      cv.wait(lock, [this] { return !tasks.empty() || busy == 0; });
-      if (tasks.empty()) break;  // nothing queued and nobody left to queue more
+      cv.wait(lock, [this] { return failed || !tasks.empty() || busy == 0; });
+      if (failed || tasks.empty()) break;  // a failure, or nothing queued and nobody left to queue more
       Task t = tasks.front();
       tasks.pop_front();
       ++busy;
       lock.unlock();
-      Slots sl;
-      build(t, sl);
+      try {
+        Slots sl;
+        build(t, sl);
+      } catch (...) {
+        lock.lock();
+        if (!failed) error = std::current_exception();
+        failed = true;
+        --busy;
+        cv.notify_all();
+        break;
+      }
       lock.lock();
       --busy;
       if (busy == 0 && tasks.empty()) cv.notify_all();
@@ -354,7 +414,7 @@ struct Builder {
     node.kid[1] = kr;
     const Task left{kl, start, nl, depth + 1, lb, lc}, right{kr, mid, nr, depth + 1, rb, rc};
     bool final_cost;
-    if (threads > 1 && nr >= kParallelMin) {
+    if (threads > 1 && nr >= kParallelMin && spawn_budget.fetch_sub(1, std::memory_order_relaxed) > 0) {
       spawn(right);
       build(left, sl);
       final_cost = false;
@@ -417,10 +477,10 @@ void emit_triangles(const std::vector<Ref>& refs, const std::vector<glm::vec3>& 
   };
   const size_t n = refs.size();
   const int nt = n >= kParallelMin ? std::max(1, threads) : 1;
-  std::vector<std::thread> pool;
-  for (int k = 1; k < nt; ++k) pool.emplace_back(fill, n * k / nt, n * (k + 1) / nt);
+  ThreadGroup pool;
+  for (int k = 1; k < nt; ++k) pool.run([&fill, n, k, nt] { fill(n * k / nt, n * (k + 1) / nt); });
   fill(0, n / nt);
-  for (std::thread& t : pool) t.join();
+  pool.join();
 }
 
 struct Flattener {
@@ -541,10 +601,12 @@ struct Flattener {
         f.flatten8(*kids[k], 0, 2);
       }
     };
-    std::vector<std::thread> helpers;
-    for (int t = 1; t < std::min(threads, int(jobs.size())); ++t) helpers.emplace_back(worker);
-    worker();
-    for (std::thread& t : helpers) t.join();
+    {
+      ThreadGroup helpers;
+      for (int t = 1; t < std::min(threads, int(jobs.size())); ++t) helpers.run(worker);
+      worker();
+      helpers.join();
+    }
     for (int k = 0; k < nk; ++k) {
       if (leaf8(*kids[k])) continue;
       BvhData& d = sub[size_t(k)];
@@ -599,13 +661,17 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
     throw std::invalid_argument("build_bvh: merge_leaf must be in 0..15");
   if (!(opts.merge_ratio >= 0.0)) throw std::invalid_argument("build_bvh: merge_ratio must be >= 0");
   if (opts.bins < 4 || opts.bins > 64) throw std::invalid_argument("build_bvh: bins must be in 4..64");
-  if (triangles.size() > size_t(opts.layout == BvhLayout::Wide8 ? BVH8_MAX_INDEX : BVH_INVALID - 1u))
+  // Wide8 lanes hold 28-bit indices; the binary node pool (about 2N nodes) uses 32-bit ones.
+  if (triangles.size() > size_t(opts.layout == BvhLayout::Wide8 ? BVH8_MAX_INDEX : (1u << 30)))
     throw InputError("build_bvh: too many triangles (" + std::to_string(triangles.size()) + ")");
 
   for (size_t v = 0; v < positions.size(); ++v) {
     const glm::vec3& p = positions[v];
     if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
       throw InputError("build_bvh: positions[" + std::to_string(v) + "] is not finite");
+    // The builder adds and subtracts coordinates (centroids, extents): keep those finite.
+    if (std::max({std::fabs(p.x), std::fabs(p.y), std::fabs(p.z)}) > kMaxCoordinate)
+      throw InputError("build_bvh: positions[" + std::to_string(v) + "] has a coordinate of magnitude > 1e37");
   }
   std::vector<Ref> refs(triangles.size());
   VBox root_box, root_cbox;
@@ -655,10 +721,9 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
     out.bounds_max = root->box().hi;
     // The triangles are written by another thread while the nodes are flattened (both only
     // read the references and the pool).
-    std::thread emitter;
+    ThreadGroup emitter;
     if (threads > 1 && refs.size() >= kParallelMin)
-      emitter = std::thread(emit_triangles, std::cref(refs), std::cref(positions), std::cref(triangles),
-                            threads - 1, std::ref(out.tris));
+      emitter.run([&] { emit_triangles(refs, positions, triangles, threads - 1, out.tris); });
     else
       emit_triangles(refs, positions, triangles, 1, out.tris);
     Flattener f{refs, b.pool.get(), positions, triangles, out, inv, uint32_t(opts.layout == BvhLayout::Wide8 ? opts.merge_leaf : 0),
@@ -689,7 +754,7 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
         f.flatten(*root, 0, 1);
       }
     }
-    if (emitter.joinable()) emitter.join();
+    emitter.join();
   }
   out.nodes.shrink_to_fit();
   out.nodes8.shrink_to_fit();

@@ -20,15 +20,15 @@ enum class BvhLayout { Bvh2 = 0, Wide8 = 1 };
 
 struct BvhBuildOptions {
   BvhLayout layout = BvhLayout::Bvh2;
-  int max_leaf = 4;   // largest leaf (1..16); smaller leaves may still win by SAH
+  int max_leaf = 4;   // largest leaf (1..15); smaller leaves may still win by SAH
   int bins = 16;      // SAH bins per axis (4..64)
   // Wide8 only: a binary subtree of at most merge_leaf triangles that the collapse does not open
-  // becomes one leaf lane (0..16; 0 = leaves only where the binary build made them).
+  // becomes one leaf lane (0..15; 0 = leaves only where the binary build made them).
   int merge_leaf = 8;
   // ... provided its leaf cost (triangle count) is at most merge_ratio x the subtree's SAH cost
   // (C_trav = C_isect = 1): large non-overlapping triangles stay split.
   double merge_ratio = 1.2;
-  int threads = 0;    // 0 = std::thread::hardware_concurrency()
+  int threads = 0;    // 0 = std::thread::hardware_concurrency(); meshes under 32k triangles use 1
 };
 
 struct BvhData {
@@ -53,8 +53,10 @@ struct BvhData {
 };
 
 // Builds the BVH. Triangles index into positions; degenerate and zero-area triangles are kept
-// (they never hit). Throws spmmrt::InputError on a vertex index out of range or a non-finite
-// position (naming the triangle / vertex), std::invalid_argument on bad options.
+// (they never hit). Throws spmmrt::InputError on a vertex index out of range, a non-finite
+// position or one beyond 1e37 in magnitude (naming the triangle / vertex), or too many
+// triangles (2^28 - 1 for Wide8, 2^30 for BVH2); std::invalid_argument on bad options. The
+// result does not depend on opts.threads; an exception in a builder thread is rethrown here.
 BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm::uvec3>& triangles,
                   const BvhBuildOptions& opts = {});
 
@@ -65,7 +67,10 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
 BvhTri make_bvh_tri(const std::vector<glm::vec3>& positions, const glm::uvec3& tri, uint32_t id);
 
 // Vertex k (0..2) of a device triangle.
-inline glm::vec3 bvh_tri_pos(const BvhTri& t, int k) { return {t.p[3 * k], t.p[3 * k + 1], t.p[3 * k + 2]}; }
+inline glm::vec3 bvh_tri_pos(const BvhTri& t, int k) {
+  const V3 v = bvh_tri_vertex(&t, k);  // the kernels' accessor (exact in a float or double build)
+  return {float(v.x), float(v.y), float(v.z)};
+}
 
 // Traversal: call bvh_closest / bvh_occluded (Bvh2: data.nodes.data()) or bvh8_closest /
 // bvh8_occluded (Wide8: data.nodes8.data()) of kernels/geom/bvh.h directly, with

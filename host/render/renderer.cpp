@@ -163,10 +163,15 @@ void Renderer::set_residual(bool on, int npca) {
   reset();
 }
 
-void Renderer::build_device_scene() {
+BvhBuildOptions Renderer::bvh_options() const {
   BvhBuildOptions bo;
-  bo.layout = variant_.wide_bvh ? BvhLayout::Wide8 : BvhLayout::Bvh2;
+  bo.layout = variant_.wide_bvh ? BvhLayout::Wide8 : BvhLayout::Bvh2;  // the kernels' layout
   if (settings_.bvh_merge_ratio >= 0) bo.merge_ratio = settings_.bvh_merge_ratio;
+  return bo;
+}
+
+void Renderer::build_device_scene() {
+  const BvhBuildOptions bo = bvh_options();
   BvhData bvh = build_bvh(scene_.positions, scene_.triangles, bo);
   stats_.bvh_build_ms = bvh.build_ms;
   stats_.bvh_bytes = bvh.bytes();
@@ -473,9 +478,7 @@ void Renderer::dyn_update_geometry(BvhUpdateMode mode) {
   rep.refit_ms = rep.rebuild_ms = -1;
   rep.rebuilt = false;
   const bool wide = variant_.wide_bvh;
-  BvhBuildOptions bo;  // the layout the kernels were built for
-  bo.layout = wide ? BvhLayout::Wide8 : BvhLayout::Bvh2;
-  if (settings_.bvh_merge_ratio >= 0) bo.merge_ratio = settings_.bvh_merge_ratio;
+  const BvhBuildOptions bo = bvh_options();
   if (wide ? dyn_nodes8_.empty() : dyn_nodes_.empty()) {
     // first dynamic update: the tree the constructor uploaded, rebuilt from the rest positions
     // (the host copy was not kept), so this update can already be a refit

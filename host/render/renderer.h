@@ -12,6 +12,7 @@
 
 #include <glm/glm.hpp>
 
+#include "bvh/bvh.h"
 #include "cl/device.h"
 #include "common/types.h"
 #include "geom/bvh.h"
@@ -104,6 +105,7 @@ class Renderer {
 
  private:
   void build_device_scene();
+  BvhBuildOptions bvh_options() const;  // the BVH build of this scene and kernel variant
   void upload_camera();
   void build_program();
   DevFrame frame_params() const;  // the frame's kernel parameters (DevFrame)

@@ -3,6 +3,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "bvh/bvh.h"
 #include "render/spmm_binding.h"
 
 namespace spmmrt {
@@ -29,9 +30,14 @@ void add_scene_options(CLI::App* cmd, SceneOptions& o) {
                   "mega (one kernel per frame), wavefront (one kernel per stage with queues; exact "
                   "per-stage device times in --stats) or auto (the device policy's choice)")
       ->check(CLI::IsMember({"mega", "wavefront", "auto"}));
+  const BvhBuildOptions bvh_defaults;
+  std::ostringstream ratio;
+  ratio << bvh_defaults.merge_ratio;
   cmd->add_option("--bvh-merge-ratio", o.bvh_merge_ratio,
-                  "CPU (Wide8) BVH: merge subtrees of <= 8 triangles into one leaf where that costs at most "
-                  "RATIO x their SAH cost (0 = no merging; larger = less memory, more triangle tests)")
+                  "CPU (Wide8) BVH: merge subtrees of <= " + std::to_string(bvh_defaults.merge_leaf) +
+                      " triangles into one leaf where that costs at most RATIO x their SAH cost (default " +
+                      ratio.str() +
+                      "; 0 = no merging; larger = less memory, more triangle tests)")
       ->check(CLI::Range(0.0, 1e6));
   cmd->add_option("--res", o.res, "resolution WxH")->capture_default_str()->check([](const std::string& v) {
     int w = 0, h = 0;

@@ -93,6 +93,13 @@ SPMM_FN int bvh_closest_result(const SPMM_GLOBAL BvhTri* tris, uint best, real t
   return flags;
 }
 
+/* Whether a ray can be traced: finite origin, direction and tmin (tmax may be infinite). A
+ * non-finite ray turns every slab into NaN, which the conservative box test accepts, so it would
+ * "hit" even the empty lanes of a wide node: the traversals report a miss for it instead. */
+SPMM_FN int bvh_ray_traceable(Ray r) {
+  return v3_is_finite(r.o) & v3_is_finite(r.d) & f_is_finite((float)r.tmin);
+}
+
 /* BVH2 step after a node's boxes were tested: continue with the nearer hit child, push the
  * farther one, or pop. Returns 0 when the traversal is over. */
 SPMM_FN int bvh2_next(int hl, int hr, real tl, real tr, uint cl, uint cr, uint* stack, int* sp, uint* node,
@@ -123,6 +130,7 @@ SPMM_FN int bvh2_next(int hl, int hr, real tl, real tr, uint cl, uint cr, uint* 
  * other pushed; leaf children are intersected as soon as their box is hit. */
 SPMM_FN int bvh_closest(const SPMM_GLOBAL BvhNode2* nodes, const SPMM_GLOBAL BvhTri* tris, Ray ray,
                         Hit* hit) {
+  if (!bvh_ray_traceable(ray)) return bvh_closest_result(tris, BVH_INVALID, ray.tmax, (real)0, (real)0, ray.tmax, 0, hit);
   RayShear sh = ray_shear_make(ray.d);
   RayBoxPre bp = ray_box_pre(ray.o, ray.d);
   real tmax = ray.tmax;
@@ -162,6 +170,7 @@ SPMM_FN int bvh_closest(const SPMM_GLOBAL BvhNode2* nodes, const SPMM_GLOBAL Bvh
  * the first hit found; children are visited in the same near-first order. */
 SPMM_FN int bvh_occluded(const SPMM_GLOBAL BvhNode2* nodes, const SPMM_GLOBAL BvhTri* tris,
                          Ray ray) {
+  if (!bvh_ray_traceable(ray)) return 0;
   RayShear sh = ray_shear_make(ray.d);
   RayBoxPre bp = ray_box_pre(ray.o, ray.d);
   real tcull = ray.tmax * SPMM_BOX_CULL_SCALE;

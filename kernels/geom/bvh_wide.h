@@ -123,6 +123,7 @@ SPMM_FN void bvh8_node_test(const SPMM_GLOBAL BvhNode8* n, const Ray8Pre* p, flo
  * others pushed with their entry distance and skipped on pop when beyond the closest hit. */
 SPMM_FN int bvh8_closest(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL BvhTri* tris, Ray ray,
                          Hit* hit) {
+  if (!bvh_ray_traceable(ray)) return bvh_closest_result(tris, BVH_INVALID, ray.tmax, (real)0, (real)0, ray.tmax, 0, hit);
   RayShear sh = ray_shear_make(ray.d);
   Ray8Pre p = ray8_pre(ray);
   real tmax = ray.tmax;
@@ -198,6 +199,7 @@ SPMM_FN int bvh8_closest(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL Bv
  * hit, so inner lanes are pushed in lane order. */
 SPMM_FN int bvh8_occluded(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL BvhTri* tris,
                           Ray ray) {
+  if (!bvh_ray_traceable(ray)) return 0;
   RayShear sh = ray_shear_make(ray.d);
   Ray8Pre p = ray8_pre(ray);
   const float tcull = (float)(ray.tmax * SPMM_BOX_CULL_SCALE);

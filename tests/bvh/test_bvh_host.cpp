@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <random>
 #include <set>
@@ -243,6 +244,59 @@ TEST_P(BvhP, ParallelLargeSoup) {
   expect_matches_brute(m, b2, rays);
 }
 
+// A cluster with far outliers: each SAH level peels one outlier off and leaves the cluster
+// (> 4096 references) on one side, a chain of nested large nodes. The parallel builder queues
+// the large side as a task at every level; its node pool must hold the tasks' partly used slot
+// blocks (a spawn budget bounds them). Also checks the result against one thread and brute force.
+TEST_P(BvhP, OutlierChainOnTwoThreads) {
+  std::mt19937 rng(21);
+  Mesh m = make_soup(34000, rng, 1.f, 0.01f);
+  const std::vector<Ray> rays = random_rays(m, 200, rng);  // around the cluster
+  for (int k = 1; k <= 15; ++k) {
+    const float x = -std::ldexp(1.f, 4 * k);  // -16^k up to -2^60 (SAH costs stay finite in float)
+    const uint32_t b = uint32_t(m.pos.size());
+    m.pos.push_back({x, 0.f, 0.f});
+    m.pos.push_back({x, 0.01f, 0.f});
+    m.pos.push_back({x, 0.f, 0.01f});
+    m.tri.push_back({b, b + 1, b + 2});
+  }
+  BvhBuildOptions o = opt();
+  o.threads = 2;
+  o.max_leaf = 1;  // 2N - 1 binary nodes: no slack in the pool besides the tasks' spare blocks
+  o.merge_leaf = 0;
+  BvhData b2 = build_bvh(m.pos, m.tri, o);
+  check_any(m, b2, o.max_leaf);
+  o.threads = 1;
+  BvhData b1 = build_bvh(m.pos, m.tri, o);
+  ASSERT_EQ(b1.nodes.size(), b2.nodes.size());
+  ASSERT_EQ(b1.nodes8.size(), b2.nodes8.size());
+  EXPECT_EQ(std::memcmp(b1.nodes.data(), b2.nodes.data(), b1.nodes.size() * sizeof(BvhNode2)), 0);
+  EXPECT_EQ(std::memcmp(b1.nodes8.data(), b2.nodes8.data(), b1.nodes8.size() * sizeof(BvhNode8)), 0);
+  EXPECT_EQ(b1.sah_cost, b2.sah_cost);
+  if (GetParam() == spmmrt::BvhLayout::Bvh2) {
+    EXPECT_GT(b2.depth, 28u);  // the chain is there (a balanced tree would be about 16 deep)
+  }
+  expect_matches_brute(m, b2, rays);
+}
+
+// Rays with a non-finite origin, direction or tmin miss (they would otherwise pass every slab
+// test, the empty lanes of wide nodes included); finite rays with an infinite tmax still hit.
+TEST_P(BvhP, NonFiniteRaysMiss) {
+  Mesh m = make_grid(12);
+  BvhData b = build_bvh(m.pos, m.tri, opt());
+  const float inf = INFINITY, nan = NAN;
+  Ray ok = ray_make(v3(0.3f, 0.4f, -1), v3(0, 0, 1), 0, inf);
+  Hit h;
+  ASSERT_EQ(trace_closest(b, ok, &h) & 1, 1);
+  for (Ray r : {ray_make(v3(nan, 0.4f, -1), v3(0, 0, 1), 0, inf), ray_make(v3(0.3f, inf, -1), v3(0, 0, 1), 0, inf),
+                ray_make(v3(0.3f, 0.4f, -1), v3(0, nan, 1), 0, inf), ray_make(v3(0.3f, 0.4f, -1), v3(-inf, 0, 1), 0, inf),
+                ray_make(v3(0.3f, 0.4f, -1), v3(0, 0, 1), nan, inf)}) {
+    EXPECT_EQ(trace_closest(b, r, &h), 0);
+    EXPECT_EQ(h.prim, HIT_NONE);
+    EXPECT_EQ(trace_occluded(b, r), 0);
+  }
+}
+
 TEST_P(BvhP, EmptySingleAndBadInput) {
   Mesh empty;
   BvhData b = build_bvh(empty.pos, empty.tri, opt());
@@ -268,6 +322,14 @@ TEST_P(BvhP, EmptySingleAndBadInput) {
   bad = one;
   bad.pos[1].y = NAN;
   EXPECT_THROW(build_bvh(bad.pos, bad.tri, opt()), spmmrt::InputError);
+  // Finite but so large that centroid sums would overflow: rejected, never a crash.
+  bad = one;
+  bad.pos[2].x = 2e38f;
+  EXPECT_THROW(build_bvh(bad.pos, bad.tri, opt()), spmmrt::InputError);
+  bad.pos[2].x = -1.5e38f;
+  EXPECT_THROW(build_bvh(bad.pos, bad.tri, opt()), spmmrt::InputError);
+  bad.pos[2].x = 1e36f;  // large but fine
+  EXPECT_NO_THROW(build_bvh(bad.pos, bad.tri, opt()));
   BvhBuildOptions o = opt();
   o.layout = spmmrt::BvhLayout(7);
   EXPECT_THROW(build_bvh(one.pos, one.tri, o), std::invalid_argument);
