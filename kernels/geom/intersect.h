@@ -69,18 +69,20 @@ SPMM_FN RayShear ray_shear_make(V3 d) {
  * of B and C and returns 1. t is computed by one division and compared afterwards, so the
  * accepted set does not depend on the order triangles are tested in (needed for exact agreement
  * between BVH traversal and brute force). Zero-area triangles give det == 0 and never hit. */
-SPMM_FN int tri_intersect_wt(const RayShear* s, V3 org, V3 A0, V3 B0, V3 C0, real tmin, real tmax,
-                             real* t_out, real* u_out, real* v_out) {
-  /* Vertices relative to the ray origin (eq. in Section 3.2). */
-  V3 A = v3_sub(A0, org), B = v3_sub(B0, org), C = v3_sub(C0, org);
-  real Akz = v3_comp(A, s->kz), Bkz = v3_comp(B, s->kz), Ckz = v3_comp(C, s->kz);
+/* The test on vertices already relative to the ray origin and permuted to the ray's (kx, ky, kz)
+ * order: A, B, C hold (v[kx] - o[kx], v[ky] - o[ky], v[kz] - o[kz]). The BVH leaves call it with
+ * coordinates loaded by index (no per-component selects); tri_intersect_wt below is the same
+ * arithmetic for V3 vertices. */
+SPMM_FN int tri_intersect_wt_rel(const RayShear* s, V3 A, V3 B, V3 C, real tmin, real tmax, real* t_out,
+                                 real* u_out, real* v_out) {
+  real Akz = A.z, Bkz = B.z, Ckz = C.z;
   /* Shear and scale of the vertices. */
-  real Ax = v3_comp(A, s->kx) - s->Sx * Akz;
-  real Ay = v3_comp(A, s->ky) - s->Sy * Akz;
-  real Bx = v3_comp(B, s->kx) - s->Sx * Bkz;
-  real By = v3_comp(B, s->ky) - s->Sy * Bkz;
-  real Cx = v3_comp(C, s->kx) - s->Sx * Ckz;
-  real Cy = v3_comp(C, s->ky) - s->Sy * Ckz;
+  real Ax = A.x - s->Sx * Akz;
+  real Ay = A.y - s->Sy * Akz;
+  real Bx = B.x - s->Sx * Bkz;
+  real By = B.y - s->Sy * Bkz;
+  real Cx = C.x - s->Sx * Ckz;
+  real Cy = C.y - s->Sy * Ckz;
   /* Scaled barycentric coordinates (2D edge functions). */
   real U = Cx * By - Cy * Bx;
   real V = Ax * Cy - Ay * Cx;
@@ -113,6 +115,18 @@ SPMM_FN int tri_intersect_wt(const RayShear* s, V3 org, V3 A0, V3 B0, V3 C0, rea
   *u_out = V * rcp;
   *v_out = W * rcp;
   return 1;
+}
+
+/* V3 a permuted to (a[kx], a[ky], a[kz]). */
+SPMM_FN V3 ray_shear_permute(const RayShear* s, V3 a) {
+  return v3(v3_comp(a, s->kx), v3_comp(a, s->ky), v3_comp(a, s->kz));
+}
+
+SPMM_FN int tri_intersect_wt(const RayShear* s, V3 org, V3 A0, V3 B0, V3 C0, real tmin, real tmax,
+                             real* t_out, real* u_out, real* v_out) {
+  /* Vertices relative to the ray origin (eq. in Section 3.2), in the ray's axis order. */
+  return tri_intersect_wt_rel(s, ray_shear_permute(s, v3_sub(A0, org)), ray_shear_permute(s, v3_sub(B0, org)),
+                              ray_shear_permute(s, v3_sub(C0, org)), tmin, tmax, t_out, u_out, v_out);
 }
 
 /* Robust origin for a ray spawned at surface point p (Waechter & Binder 2019, Listing 6-1):

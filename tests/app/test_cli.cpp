@@ -157,10 +157,10 @@ TEST_F(Cli, TimeLimitWritesTheImageSoFar) {
 TEST_F(Cli, InterruptWritesTheImageSoFar) {
   std::string out = kTmp + "/interrupted.png";
   std::remove(out.c_str());
-  // wait until the progress lines show frames being rendered, then interrupt
+  // wait until a progress line shows at least one finished frame, then interrupt
   std::string log = kTmp + "/interrupt.log";
   std::string cmd = "POCL_MAX_PTHREAD_COUNT=2 " + kExe + " render --spp 100000 --res 64x64 -o " + out + " 2> " +
-                    log + " & pid=$!; for i in $(seq 1 240); do grep -q ' spp, ' " + log +
+                    log + " & pid=$!; for i in $(seq 1 240); do grep -qE ': [1-9][0-9]*/[0-9]+ spp, ' " + log +
                     " && break; sleep 0.5; done; sleep 1; kill -INT $pid; wait $pid; echo rc=$?";
   FILE* p = popen(cmd.c_str(), "r");
   ASSERT_NE(p, nullptr);
