@@ -102,8 +102,8 @@ static_assert(std::is_trivially_default_constructible<BNode>::value, "BNode pool
 // Below this depth the SAH split is used; beyond it object-median splits bound the depth
 // (<= kMedianDepth + log2(N) levels), so the 64-entry traversal stack cannot overflow.
 constexpr int kMedianDepth = 30;
-constexpr size_t kParallelMin = 4096;
-constexpr size_t kParallelMeshMin = 32768;  // smaller meshes are built on one thread  // subtrees at least this large may run on a new thread
+constexpr size_t kParallelMin = 4096;       // subtrees at least this large may be another thread's task
+constexpr size_t kParallelMeshMin = 32768;  // smaller meshes are built on one thread
 constexpr int kMaxBins = 64;
 constexpr float kMaxCoordinate = 1e37f;  // |x| above this is rejected (sums of 4 stay finite)
 

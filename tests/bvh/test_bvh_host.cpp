@@ -185,6 +185,20 @@ void check_any(const Mesh& m, const BvhData& b, int max_leaf) {
     check_structure(m, b, max_leaf);
 }
 
+// Neither the split decisions nor the layout depend on threads (task deque, parallel Wide8
+// flattening, triangles written by another thread): byte-identical arrays and statistics.
+void expect_identical(const BvhData& b1, const BvhData& b2) {
+  ASSERT_EQ(b1.nodes.size(), b2.nodes.size());
+  ASSERT_EQ(b1.nodes8.size(), b2.nodes8.size());
+  ASSERT_EQ(b1.tris.size(), b2.tris.size());
+  EXPECT_EQ(std::memcmp(b1.nodes.data(), b2.nodes.data(), b1.nodes.size() * sizeof(BvhNode2)), 0);
+  EXPECT_EQ(std::memcmp(b1.nodes8.data(), b2.nodes8.data(), b1.nodes8.size() * sizeof(BvhNode8)), 0);
+  EXPECT_EQ(std::memcmp(b1.tris.data(), b2.tris.data(), b1.tris.size() * sizeof(BvhTri)), 0);
+  EXPECT_EQ(b1.sah_cost, b2.sah_cost);
+  EXPECT_EQ(b1.depth, b2.depth);
+  EXPECT_EQ(b1.leaves, b2.leaves);
+}
+
 V3 tri_normal(const Mesh& m, uint32_t prim) {
   glm::vec3 a = m.pos[m.tri[prim].x], bb = m.pos[m.tri[prim].y], c = m.pos[m.tri[prim].z];
   return to_v3(glm::normalize(glm::cross(bb - a, c - a)));
@@ -229,17 +243,7 @@ TEST_P(BvhP, ParallelLargeSoup) {
   check_any(m, b2, o.max_leaf);
   o.threads = 1;
   BvhData b1 = build_bvh(m.pos, m.tri, o);
-  // Neither the split decisions nor the layout depend on threads (task deque, parallel
-  // Wide8 flattening, triangles written by another thread): byte-identical arrays.
-  ASSERT_EQ(b1.nodes.size(), b2.nodes.size());
-  ASSERT_EQ(b1.nodes8.size(), b2.nodes8.size());
-  ASSERT_EQ(b1.tris.size(), b2.tris.size());
-  EXPECT_EQ(std::memcmp(b1.nodes.data(), b2.nodes.data(), b1.nodes.size() * sizeof(BvhNode2)), 0);
-  EXPECT_EQ(std::memcmp(b1.nodes8.data(), b2.nodes8.data(), b1.nodes8.size() * sizeof(BvhNode8)), 0);
-  EXPECT_EQ(std::memcmp(b1.tris.data(), b2.tris.data(), b1.tris.size() * sizeof(BvhTri)), 0);
-  EXPECT_EQ(b1.sah_cost, b2.sah_cost);
-  EXPECT_EQ(b1.depth, b2.depth);
-  EXPECT_EQ(b1.leaves, b2.leaves);
+  expect_identical(b1, b2);
   std::vector<Ray> rays = random_rays(m, 100, rng);
   expect_matches_brute(m, b2, rays);
 }
@@ -268,11 +272,7 @@ TEST_P(BvhP, OutlierChainOnTwoThreads) {
   check_any(m, b2, o.max_leaf);
   o.threads = 1;
   BvhData b1 = build_bvh(m.pos, m.tri, o);
-  ASSERT_EQ(b1.nodes.size(), b2.nodes.size());
-  ASSERT_EQ(b1.nodes8.size(), b2.nodes8.size());
-  EXPECT_EQ(std::memcmp(b1.nodes.data(), b2.nodes.data(), b1.nodes.size() * sizeof(BvhNode2)), 0);
-  EXPECT_EQ(std::memcmp(b1.nodes8.data(), b2.nodes8.data(), b1.nodes8.size() * sizeof(BvhNode8)), 0);
-  EXPECT_EQ(b1.sah_cost, b2.sah_cost);
+  expect_identical(b1, b2);
   if (GetParam() == spmmrt::BvhLayout::Bvh2) {
     EXPECT_GT(b2.depth, 28u);  // the chain is there (a balanced tree would be about 16 deep)
   }
