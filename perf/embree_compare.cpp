@@ -18,6 +18,7 @@
 #include <thread>
 
 #include "bvh/bvh.h"
+#include "bvh/bvh_stats.h"
 #include "perf_util.h"
 #include "scene/scene.h"
 
@@ -201,12 +202,12 @@ double host_trace(const BvhData& b, const std::vector<float4>& rays, bool occlus
     const float4& d = rays[2 * i + 1];
     Ray r = ray_make(v3(a.x, a.y, a.z), v3(d.x, d.y, d.z), a.w, d.w);
     if (occlusion) {
-      h->occ[i] = uint8_t((wide ? bvh8_occluded(b.nodes8.data(), b.tris.data(), r)
+      h->occ[i] = uint8_t((wide ? bvh8_occluded(b.nodes8.data(), b.tris4.data(), r)
                                 : bvh_occluded(b.nodes.data(), b.tris.data(), r)) & 1);
     } else {
       Hit hh;
       if (wide)
-        bvh8_closest(b.nodes8.data(), b.tris.data(), r, &hh);
+        bvh8_closest(b.nodes8.data(), b.tris4.data(), r, &hh);
       else
         bvh_closest(b.nodes.data(), b.tris.data(), r, &hh);
       h->t[i] = hh.prim == HIT_NONE ? INFINITY : hh.t;
@@ -260,8 +261,8 @@ struct ClTracer {
                               b.nodes8.size() * sizeof(BvhNode8), const_cast<BvhNode8*>(b.nodes8.data()))
                  : cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
                               b.nodes.size() * sizeof(BvhNode2), const_cast<BvhNode2*>(b.nodes.data()));
-    tris = cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, b.tris.size() * sizeof(BvhTri),
-                      const_cast<BvhTri*>(b.tris.data()));
+    tris = cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, b.device_tris_bytes(),
+                      const_cast<void*>(b.device_tris()));
   }
 
   // One traced batch: the kernel with its buffers, launched once untimed when prepared (PoCL
@@ -406,7 +407,7 @@ int main(int argc, char** argv) {
   float ao_frac = 0.1f;
   std::vector<std::string> dumps;
   std::string dump_dir;
-  bool host_ref = true;
+  bool host_ref = true, stats = false;
   int reps = 3;
   app.add_option("--gltf", gltf, "glTF scene (default: synthetic bumpy sphere)");
   app.add_option("--nu", nu, "synthetic sphere segments around");
@@ -427,6 +428,9 @@ int main(int argc, char** argv) {
   app.add_option("--rays", dumps, "extra ray dump file(s) to trace (see perf_util.h)");
   app.add_option("--dump-rays", dump_dir, "write the generated rays as dumps into this folder");
   app.add_flag("!--no-host", host_ref, "skip the host C++ traversal reference");
+  app.add_flag("--stats", stats,
+               "per ray kind: node visits, leaf lanes and triangle tests per ray of both layouts (host counting "
+               "build of the traversal header, untimed)");
   app.add_option("--build-reps", build_reps, "interleaved builds of the Wide8 BVH and Embree's scene (best reported)");
   app.add_option("--reps", reps, "timed repetitions per tracer and ray kind (best is reported)");
   CLI11_PARSE(app, argc, argv);
@@ -583,6 +587,14 @@ int main(int argc, char** argv) {
         report("host_cpp_bvh2", hms2, hh2);
         report("host_cpp_wide8", hms8, hh8);
       }
+      if (stats)
+        for (const BvhData* b : {&ours, &ours8}) {
+          const BvhTraversalStats st = bvh_traversal_stats(*b, k.rays, k.occlusion);
+          r["stats"][b == &ours ? "bvh2" : "wide8"] = {{"nodes_per_ray", st.nodes_per_ray},
+                                                       {"leaves_per_ray", st.leaves_per_ray},
+                                                       {"tris_per_ray", st.tris_per_ray},
+                                                       {"hit_fraction", st.hit_fraction}};
+        }
       jk.push_back(r);
     }
     out["trace"] = jk;

@@ -31,6 +31,7 @@ static_assert(sizeof(BvhTri) == 40 && alignof(BvhTri) == 4, "BvhTri layout");
 static_assert(sizeof(Hit) == 16, "Hit layout (float build)");
 static_assert(sizeof(BvhNode8) == 224 && alignof(BvhNode8) == 32, "BvhNode8 layout (float8 = 32 B)");
 static_assert(offsetof(BvhNode8, lane) == 192, "BvhNode8 fields");
+static_assert(sizeof(BvhTri4) == 160 && alignof(BvhTri4) == 16 && offsetof(BvhTri4, id) == 144, "BvhTri4 layout");
 
 namespace {
 
@@ -462,10 +463,19 @@ BvhTri make_bvh_tri(const std::vector<glm::vec3>& pos, const glm::uvec3& t, uint
   return r;
 }
 
+void bvh_tri4_set(BvhTri4& b, int j, const BvhTri& t) {
+  auto lane = [j](float4& v) -> float& { return j == 0 ? v.x : j == 1 ? v.y : j == 2 ? v.z : v.w; };
+  for (int c = 0; c < 9; ++c) lane(b.p[c]) = t.p[c];
+  (j == 0 ? b.id.x : j == 1 ? b.id.y : j == 2 ? b.id.z : b.id.w) = t.id;
+}
+
 namespace {
 
 // The device triangles in reference order (the leaf order of both layouts), filled by `threads`
 // threads over contiguous blocks.
+// The device triangles in reference order (the leaf order of both layouts), filled by `threads`
+// threads over contiguous blocks. For Wide8 they are regrouped into blocks afterwards
+// (make_leaf_blocks).
 void emit_triangles(const std::vector<Ref>& refs, const std::vector<glm::vec3>& pos,
                     const std::vector<glm::uvec3>& tri, int threads, std::vector<BvhTri>& tris) {
   tris.resize(refs.size());
@@ -483,6 +493,71 @@ void emit_triangles(const std::vector<Ref>& refs, const std::vector<glm::vec3>& 
   pool.join();
 }
 
+// Wide8: the leaf lanes' triangles (reference order, in out.tris) placed into the SoA blocks of
+// four (kernels/geom/bvh_wide.h), in node order, so that the leaves of a node are adjacent. A
+// leaf starts at the next free slot unless it would then touch more blocks than ceil(count / 4)
+// (a leaf of 2 at lane 3 would span two), in which case it starts at the next block: every leaf
+// costs the fewest block tests, and padding appears only where it saves one. Padding lanes copy
+// a leaf triangle of their block (so the four-wide test never computes on garbage; they are
+// outside every leaf's slot range and masked). Lanes are re-pointed at their first slot. The
+// placement is one sequential pass (arithmetic only), the copy runs on `threads` threads over
+// node ranges, so the result does not depend on the thread count.
+uint32_t leaf_slot(uint32_t p, uint32_t count) {
+  return (p % 4 + count + 3) / 4 > (count + 3) / 4 ? (p + 3) & ~3u : p;
+}
+
+void make_leaf_blocks(BvhData& out, int threads) {
+  auto leaf = [](uint32_t lane) { return lane != BVH_INVALID && bvh8_lane_count(lane) > 0; };
+  const size_t nn = out.nodes8.size();
+  std::vector<uint32_t> node_slot(nn + 1, 0);
+  uint32_t p = 0;
+  for (size_t i = 0; i < nn; ++i) {
+    node_slot[i] = p;
+    for (uint32_t lane : out.nodes8[i].lane)
+      if (leaf(lane)) p = leaf_slot(p, bvh8_lane_count(lane)) + bvh8_lane_count(lane);
+  }
+  node_slot[nn] = p;
+  if (size_t(p) > size_t(BVH8_MAX_INDEX))
+    throw InputError("build_bvh: too many triangle slots for Wide8 (" + std::to_string(p) + ")");
+  out.tris4.resize((size_t(p) + 3) / 4);
+  std::vector<uint8_t> used(4 * out.tris4.size(), 0);  // per slot: 1 = a leaf's triangle
+  auto fill = [&](size_t begin, size_t end) {
+    for (size_t i = begin; i < end; ++i) {
+      uint32_t q = node_slot[i];
+      for (uint32_t& lane : out.nodes8[i].lane) {
+        if (!leaf(lane)) continue;
+        const uint32_t count = bvh8_lane_count(lane), start = bvh8_lane_index(lane);
+        const uint32_t s = leaf_slot(q, count);
+        for (uint32_t t = 0; t < count; ++t) {
+          bvh_tri4_set(out.tris4[(s + t) / 4], int((s + t) % 4), out.tris[start + t]);
+          used[s + t] = 1;
+        }
+        lane = bvh8_lane(s, count);
+        q = s + count;
+      }
+    }
+  };
+  const int nt = out.tris.size() >= kParallelMin ? std::max(1, threads) : 1;
+  {
+    ThreadGroup pool;
+    for (int k = 1; k < nt; ++k) pool.run([&fill, nn, k, nt] { fill(nn * k / nt, nn * (k + 1) / nt); });
+    fill(0, nn / nt);
+    pool.join();
+  }
+  for (size_t b = 0; b < out.tris4.size(); ++b) {  // padding: a copy of the block's first leaf lane
+    int src = 0;
+    while (src < 4 && !used[4 * b + size_t(src)]) ++src;
+    if (src == 4) continue;  // cannot happen: a block exists because a leaf uses it
+    BvhTri t;
+    for (int c = 0; c < 9; ++c) t.p[c] = f4_lane(out.tris4[b].p[c], src);
+    t.id = u4_lane(out.tris4[b].id, src);
+    for (int j = 0; j < 4; ++j)
+      if (!used[4 * b + size_t(j)]) bvh_tri4_set(out.tris4[b], j, t);
+  }
+  out.tris.clear();
+  out.tris.shrink_to_fit();
+}
+
 struct Flattener {
   const std::vector<Ref>& refs;
   const BNode* pool;
@@ -493,7 +568,8 @@ struct Flattener {
   uint32_t merge_leaf = 0;  // Wide8: inner subtrees of at most this many triangles ...
   float merge_ratio = 0;    // ... and a leaf cost of at most merge_ratio x their SAH cost become leaves
 
-  // Emits the triangles of a leaf; returns the first index in out.tris.
+  // Emits the triangles of a leaf; returns its first index in out.tris (Wide8: re-pointed at its
+  // block slots by make_leaf_blocks).
   // A leaf over refs[n.start, n.start + n.size): the triangles are stored in reference order
   // (emit_triangles), so a leaf's first triangle is its first reference.
   uint32_t emit_leaf(const BNode& n) {
@@ -755,6 +831,7 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
       }
     }
     emitter.join();
+    if (opts.layout == BvhLayout::Wide8) make_leaf_blocks(out, threads);
   }
   out.nodes.shrink_to_fit();
   out.nodes8.shrink_to_fit();

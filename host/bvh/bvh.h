@@ -24,10 +24,10 @@ struct BvhBuildOptions {
   int bins = 16;      // SAH bins per axis (4..64)
   // Wide8 only: a binary subtree of at most merge_leaf triangles that the collapse does not open
   // becomes one leaf lane (0..15; 0 = leaves only where the binary build made them).
-  int merge_leaf = 8;
+  int merge_leaf = 12;
   // ... provided its leaf cost (triangle count) is at most merge_ratio x the subtree's SAH cost
   // (C_trav = C_isect = 1): large non-overlapping triangles stay split.
-  double merge_ratio = 1.2;
+  double merge_ratio = 2.0;
   int threads = 0;    // 0 = std::thread::hardware_concurrency(); meshes under 32k triangles use 1
 };
 
@@ -35,7 +35,8 @@ struct BvhData {
   BvhLayout layout = BvhLayout::Bvh2;
   std::vector<BvhNode2> nodes;   // Bvh2: nodes[0] is the root; never empty for Bvh2
   std::vector<BvhNode8> nodes8;  // Wide8: nodes8[0] is the root; never empty for Wide8
-  std::vector<BvhTri> tris;     // leaf order, id = original triangle id
+  std::vector<BvhTri> tris;     // Bvh2: leaf order, id = original triangle id (empty for Wide8)
+  std::vector<BvhTri4> tris4;   // Wide8: leaf blocks of four (empty for Bvh2)
   double build_ms = 0;          // wall time of build_bvh
   // SAH cost with C_trav = 1, C_isect = 1, normalised by the root box area:
   //   sum_inner A(n)/A(root) + sum_leaves count(l) A(l)/A(root)   (MacDonald & Booth 1990)
@@ -47,9 +48,14 @@ struct BvhData {
   glm::vec3 bounds_min{0}, bounds_max{0};
   size_t bytes() const {
     return nodes.size() * sizeof(BvhNode2) + nodes8.size() * sizeof(BvhNode8) +
-           tris.size() * sizeof(BvhTri);
+           tris.size() * sizeof(BvhTri) + tris4.size() * sizeof(BvhTri4);
   }
   double bytes_per_triangle() const { return triangles ? double(bytes()) / triangles : 0.0; }
+  // The triangle array of the layout (tris or tris4), as the device reads it.
+  const void* device_tris() const {
+    return layout == BvhLayout::Wide8 ? static_cast<const void*>(tris4.data()) : static_cast<const void*>(tris.data());
+  }
+  size_t device_tris_bytes() const { return tris.size() * sizeof(BvhTri) + tris4.size() * sizeof(BvhTri4); }
 };
 
 // Builds the BVH. Triangles index into positions; degenerate and zero-area triangles are kept
@@ -66,14 +72,17 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
 // sliver that a grazing ray hits. No surface is lost. Used by the builder and the refit.
 BvhTri make_bvh_tri(const std::vector<glm::vec3>& positions, const glm::uvec3& tri, uint32_t id);
 
+// Writes t into lane j (0..3) of a Wide8 leaf block (the kernels read it with bvh_tri4_vertex).
+void bvh_tri4_set(BvhTri4& b, int j, const BvhTri& t);
+
 // Vertex k (0..2) of a device triangle.
 inline glm::vec3 bvh_tri_pos(const BvhTri& t, int k) {
   const V3 v = bvh_tri_vertex(&t, k);  // the kernels' accessor (exact in a float or double build)
   return {float(v.x), float(v.y), float(v.z)};
 }
 
-// Traversal: call bvh_closest / bvh_occluded (Bvh2: data.nodes.data()) or bvh8_closest /
-// bvh8_occluded (Wide8: data.nodes8.data()) of kernels/geom/bvh.h directly, with
-// data.tris.data() (host reference build of the device code).
+// Traversal: call bvh_closest / bvh_occluded (Bvh2: data.nodes.data(), data.tris.data()) or
+// bvh8_closest / bvh8_occluded (Wide8: data.nodes8.data(), data.tris4.data()) of
+// kernels/geom/bvh.h directly (host reference build of the device code).
 
 }  // namespace spmmrt

@@ -49,6 +49,14 @@ inline void grow_tri(RBox& b, const BvhTri& t) {
   for (int k = 0; k < 3; ++k) b.grow(bvh_tri_pos(t, k));
 }
 
+// Lane j of a Wide8 leaf block (the kernels' accessor, bvh_tri4_vertex).
+inline void grow_tri4(RBox& b, const BvhTri4& t, int j) {
+  for (int k = 0; k < 3; ++k) {
+    const V3 v = bvh_tri4_vertex(&t, j, k);
+    b.grow(glm::vec3(float(v.x), float(v.y), float(v.z)));
+  }
+}
+
 // SAH of a refitted tree: sum over nodes of (A(node) + leaf cost) / A(root); 0 when the root
 // box is empty or degenerate.
 inline double sah_of(const std::vector<RBox>& node_box, const std::vector<double>& leaf_cost) {
@@ -104,15 +112,20 @@ inline double bvh2_refit(std::vector<BvhNode2>& nodes, std::vector<BvhTri>& tris
 
 
 // The same for the 8-wide layout (kernels/geom/bvh_wide.h: child boxes SoA per lane; a lane
-// packs (index << 4) | count: count > 0 is a leaf starting at index, count 0 an inner node,
-// BVH_INVALID an empty lane; children are emitted after their parent). SAH as the builder's Wide8
-// cost: sum over wide nodes A(n)/A(root) + sum over leaves count A(l)/A(root).
-inline double bvh8_refit(std::vector<BvhNode8>& nodes, std::vector<BvhTri>& tris,
+// packs (index << 4) | count: count > 0 is a leaf of the count triangles at slots index .. (slot t
+// = lane t % 4 of block t / 4), count 0 an inner node, BVH_INVALID an empty lane; children are
+// emitted after their parent). Every lane of every block is rewritten from its id, the last
+// block's repeated lanes included. SAH as the builder's Wide8 cost: sum over wide nodes
+// A(n)/A(root) + sum over leaves count A(l)/A(root).
+inline double bvh8_refit(std::vector<BvhNode8>& nodes, std::vector<BvhTri4>& tris4,
                          const std::vector<glm::vec3>& positions,
                          const std::vector<glm::uvec3>& triangles) {
   using namespace bvh_refit_detail;
-  std::vector<BvhNode2> none;
-  bvh2_refit(none, tris, positions, triangles);  // rewrites the triangle vertices only
+  for (BvhTri4& b : tris4)
+    for (int j = 0; j < 4; ++j) {
+      const uint32_t id = u4_lane(b.id, j);
+      bvh_tri4_set(b, j, make_bvh_tri(positions, triangles[id], id));
+    }
   std::vector<RBox> node_box(nodes.size());
   std::vector<double> leaf_cost(nodes.size(), 0.0);
   for (size_t k = nodes.size(); k-- > 0;) {
@@ -124,7 +137,7 @@ inline double bvh8_refit(std::vector<BvhNode8>& nodes, std::vector<BvhTri>& tris
       if (n.lane[l] == BVH_INVALID) {
         continue;  // empty lane keeps its (+inf, -inf) box
       } else if (cnt > 0) {
-        for (uint32_t i = index; i < index + cnt; ++i) grow_tri(b, tris[i]);
+        for (uint32_t t = index; t < index + cnt; ++t) grow_tri4(b, tris4[t / 4], int(t % 4));
         leaf_cost[k] += double(cnt) * b.area();
       } else {
         b = node_box[index];

@@ -188,7 +188,7 @@ void Renderer::build_device_scene() {
     buf_["bvh_nodes"] = up("bvh_nodes", bvh.nodes8.data(), bvh.nodes8.size() * sizeof(bvh.nodes8[0]));
   else
     buf_["bvh_nodes"] = up("bvh_nodes", bvh.nodes.data(), bvh.nodes.size() * sizeof(bvh.nodes[0]));
-  buf_["bvh_tris"] = up("bvh_tris", bvh.tris.data(), bvh.tris.size() * sizeof(bvh.tris[0]));
+  buf_["bvh_tris"] = up("bvh_tris", bvh.device_tris(), bvh.device_tris_bytes());
   buf_["triangles"] = up("triangles", ds.triangles.data(), ds.triangles.size() * sizeof(DevTriangle));
   buf_["vertices"] = up("vertices", ds.vertices.data(), ds.vertices.size() * sizeof(DevVertex));
   buf_["materials"] = up("materials", ds.materials.data(), ds.materials.size() * sizeof(DevMaterial));
@@ -486,13 +486,14 @@ void Renderer::dyn_update_geometry(BvhUpdateMode mode) {
     dyn_nodes_ = std::move(b0.nodes);
     dyn_nodes8_ = std::move(b0.nodes8);
     dyn_tris_ = std::move(b0.tris);
+    dyn_tris4_ = std::move(b0.tris4);
     rep.sah_reference = b0.sah_cost;
     rep.sah_abs_reference = b0.sah_cost * dyn_root_area(b0.bounds_min, b0.bounds_max);
   }
   bool need_build = false;
   if (!need_build && mode != BvhUpdateMode::Rebuild) {
     double t0 = now_ms();
-    rep.sah_refit = wide ? bvh8_refit(dyn_nodes8_, dyn_tris_, scene_.positions, scene_.triangles)
+    rep.sah_refit = wide ? bvh8_refit(dyn_nodes8_, dyn_tris4_, scene_.positions, scene_.triangles)
                          : bvh2_refit(dyn_nodes_, dyn_tris_, scene_.positions, scene_.triangles);
     rep.refit_ms = now_ms() - t0;
     rep.sah_after = rep.sah_refit;
@@ -510,6 +511,7 @@ void Renderer::dyn_update_geometry(BvhUpdateMode mode) {
     dyn_nodes_ = std::move(b.nodes);
     dyn_nodes8_ = std::move(b.nodes8);
     dyn_tris_ = std::move(b.tris);
+    dyn_tris4_ = std::move(b.tris4);
     rep.sah_reference = rep.sah_after = b.sah_cost;
     rep.sah_abs_reference = b.sah_cost * dyn_root_area(b.bounds_min, b.bounds_max);
     rep.rebuilt = true;
@@ -530,11 +532,13 @@ void Renderer::dyn_update_geometry(BvhUpdateMode mode) {
       b = ctx_.upload(name, data, bytes);
     }
   };
-  if (wide)
+  if (wide) {
     write("bvh_nodes", dyn_nodes8_.data(), dyn_nodes8_.size() * sizeof(BvhNode8));
-  else
+    write("bvh_tris", dyn_tris4_.data(), dyn_tris4_.size() * sizeof(BvhTri4));
+  } else {
     write("bvh_nodes", dyn_nodes_.data(), dyn_nodes_.size() * sizeof(BvhNode2));
-  write("bvh_tris", dyn_tris_.data(), dyn_tris_.size() * sizeof(BvhTri));
+    write("bvh_tris", dyn_tris_.data(), dyn_tris_.size() * sizeof(BvhTri));
+  }
   DeviceScene ds = pack_device_scene(scene_, variant_);
   write("vertices", ds.vertices.data(), ds.vertices.size() * sizeof(DevVertex));
   write("emitters", ds.emitters.data(), ds.emitters.size() * sizeof(DevEmitterTri));

@@ -38,6 +38,14 @@ SPMM_FN V3 bvh_tri_vertex(const SPMM_GLOBAL BvhTri* t, int k) {
 
 #define BVH_INVALID 0xffffffffu
 #define BVH_STACK_SIZE 64
+
+/* Traversal statistics hooks: no-ops, except in the one host file that defines them before it
+ * includes this header (host/bvh/bvh_stats.cpp: node visits, leaf lanes, triangle tests per
+ * ray). SPMM_FN functions are static, so the counting copies stay in that file. */
+#ifndef SPMM_BVH_STAT_NODE
+#define SPMM_BVH_STAT_NODE() ((void)0)
+#define SPMM_BVH_STAT_LEAF(count) ((void)0)
+#endif
 /* Flag in the traversal return value: the fixed stack overflowed and subtrees were skipped
  * (the builder bounds the depth so this does not happen; kernels count it in the status buffer). */
 #define BVH_STACK_OVERFLOW 2
@@ -64,6 +72,7 @@ SPMM_FN int bvh_tri_test(const SPMM_GLOBAL BvhTri* tris, uint t, const RayShear*
 SPMM_FN void bvh_leaf_closest(const SPMM_GLOBAL BvhTri* tris, uint first, uint count, const RayShear* sh, V3 o,
                               real tmin, real* tmax, uint* best, real* bu, real* bv) {
   const V3 op = ray_shear_permute(sh, o);
+  SPMM_BVH_STAT_LEAF(count);
   for (uint i = first; i < first + count; ++i) {
     real th, uh, vh;
     if (bvh_tri_test(tris, i, sh, op, tmin, *tmax, &th, &uh, &vh)) {
@@ -79,6 +88,7 @@ SPMM_FN void bvh_leaf_closest(const SPMM_GLOBAL BvhTri* tris, uint first, uint c
 SPMM_FN int bvh_leaf_any(const SPMM_GLOBAL BvhTri* tris, uint first, uint count, const RayShear* sh, V3 o,
                          real tmin, real tmax) {
   const V3 op = ray_shear_permute(sh, o);
+  SPMM_BVH_STAT_LEAF(count);
   for (uint i = first; i < first + count; ++i) {
     real th, uh, vh;
     if (bvh_tri_test(tris, i, sh, op, tmin, tmax, &th, &uh, &vh)) return 1;
@@ -86,14 +96,15 @@ SPMM_FN int bvh_leaf_any(const SPMM_GLOBAL BvhTri* tris, uint first, uint count,
   return 0;
 }
 
-/* The closest-hit result of a traversal (both layouts): *hit and the return value. */
-SPMM_FN int bvh_closest_result(const SPMM_GLOBAL BvhTri* tris, uint best, real tmax, real bu, real bv,
-                               real ray_tmax, int flags, Hit* hit) {
-  if (best != BVH_INVALID) {
+/* The closest-hit result of a traversal (both layouts): *hit and the return value; id is the
+ * original id of the closest triangle when found. */
+SPMM_FN int bvh_closest_result(int found, uint id, real tmax, real bu, real bv, real ray_tmax, int flags,
+                               Hit* hit) {
+  if (found) {
     hit->t = tmax;
     hit->u = bu;
     hit->v = bv;
-    hit->prim = tris[best].id;
+    hit->prim = id;
     return flags | 1;
   }
   hit->t = ray_tmax;
@@ -140,7 +151,7 @@ SPMM_FN int bvh2_next(int hl, int hr, real tl, real tr, uint cl, uint cr, uint* 
  * other pushed; leaf children are intersected as soon as their box is hit. */
 SPMM_FN int bvh_closest(const SPMM_GLOBAL BvhNode2* nodes, const SPMM_GLOBAL BvhTri* tris, Ray ray,
                         Hit* hit) {
-  if (!bvh_ray_traceable(ray)) return bvh_closest_result(tris, BVH_INVALID, ray.tmax, (real)0, (real)0, ray.tmax, 0, hit);
+  if (!bvh_ray_traceable(ray)) return bvh_closest_result(0, 0u, ray.tmax, (real)0, (real)0, ray.tmax, 0, hit);
   RayShear sh = ray_shear_make(ray.d);
   RayBoxPre bp = ray_box_pre(ray.o, ray.d);
   real tmax = ray.tmax;
@@ -153,6 +164,7 @@ SPMM_FN int bvh_closest(const SPMM_GLOBAL BvhNode2* nodes, const SPMM_GLOBAL Bvh
   uint node = 0;
   for (;;) {
     BvhNode2 n = nodes[node];
+    SPMM_BVH_STAT_NODE();
     real tl, tr;
     int hl = ray_box_ize(&bp, v3_from_f4(n.lmin), v3_from_f4(n.lmax), ray.tmin, tcull, &tl);
     int hr = ray_box_ize(&bp, v3_from_f4(n.rmin), v3_from_f4(n.rmax), ray.tmin, tcull, &tr);
@@ -173,7 +185,8 @@ SPMM_FN int bvh_closest(const SPMM_GLOBAL BvhNode2* nodes, const SPMM_GLOBAL Bvh
     hr = hr && tr <= tcull;
     if (!bvh2_next(hl, hr, tl, tr, cl, cr, stack, &sp, &node, &flags)) break;
   }
-  return bvh_closest_result(tris, best, tmax, bu, bv, ray.tmax, flags, hit);
+  const int found = best != BVH_INVALID;
+  return bvh_closest_result(found, found ? tris[best].id : 0u, tmax, bu, bv, ray.tmax, flags, hit);
 }
 
 /* Any hit in (ray.tmin, ray.tmax): returns (1 if occluded) | BVH_STACK_OVERFLOW flag. Exits at
@@ -190,6 +203,7 @@ SPMM_FN int bvh_occluded(const SPMM_GLOBAL BvhNode2* nodes, const SPMM_GLOBAL Bv
   uint node = 0;
   for (;;) {
     BvhNode2 n = nodes[node];
+    SPMM_BVH_STAT_NODE();
     real tl, tr;
     int hl = ray_box_ize(&bp, v3_from_f4(n.lmin), v3_from_f4(n.lmax), ray.tmin, tcull, &tl);
     int hr = ray_box_ize(&bp, v3_from_f4(n.rmin), v3_from_f4(n.rmax), ray.tmin, tcull, &tr);
@@ -210,15 +224,17 @@ SPMM_FN int bvh_occluded(const SPMM_GLOBAL BvhNode2* nodes, const SPMM_GLOBAL Bv
 
 #include "bvh_wide.h"
 
-/* Layout as a kernel build option (ARCHITECTURE practice 6): kernels written against BvhNodeT /
+/* Layout as a kernel build option (ARCHITECTURE practice 6): kernels written against BvhNodeT, BvhTriT,
  * bvh_trace_closest / bvh_trace_occluded get the wide CPU layout with -DSPMM_BVH_WIDE8 and the
  * two-box GPU layout otherwise; the host picks the matching BvhLayout for the buffers. */
 #ifdef SPMM_BVH_WIDE8
 typedef BvhNode8 BvhNodeT;
+typedef BvhTri4 BvhTriT;
 #define bvh_trace_closest bvh8_closest
 #define bvh_trace_occluded bvh8_occluded
 #else
 typedef BvhNode2 BvhNodeT;
+typedef BvhTri BvhTriT;
 #define bvh_trace_closest bvh_closest
 #define bvh_trace_occluded bvh_occluded
 #endif

@@ -73,20 +73,27 @@ SPMM_FN RayShear ray_shear_make(V3 d) {
  * order: A, B, C hold (v[kx] - o[kx], v[ky] - o[ky], v[kz] - o[kz]). The BVH leaves call it with
  * coordinates loaded by index (no per-component selects); tri_intersect_wt below is the same
  * arithmetic for V3 vertices. */
+/* The arithmetic of the test (Woop et al. 2013, Listing 1), written once for the one-triangle
+ * test below (TYPE real) and the four-triangle test of the Wide8 leaf blocks (TYPE float4,
+ * geom/bvh_wide.h): from the relative, permuted vertex coordinates it declares the sheared
+ * Ax, Ay, Bx, By, Cx, Cy and the scaled barycentric coordinates (2D edge functions) U, V, W. */
+#define SPMM_WT_SHEAR_EDGES(TYPE, s, Ax0, Ay0, Akz, Bx0, By0, Bkz, Cx0, Cy0, Ckz) \
+  TYPE Ax = (Ax0) - (s)->Sx * (Akz);                                          \
+  TYPE Ay = (Ay0) - (s)->Sy * (Akz);                                          \
+  TYPE Bx = (Bx0) - (s)->Sx * (Bkz);                                          \
+  TYPE By = (By0) - (s)->Sy * (Bkz);                                          \
+  TYPE Cx = (Cx0) - (s)->Sx * (Ckz);                                          \
+  TYPE Cy = (Cy0) - (s)->Sy * (Ckz);                                          \
+  TYPE U = Cx * By - Cy * Bx;                                                 \
+  TYPE V = Ax * Cy - Ay * Cx;                                                 \
+  TYPE W = Bx * Ay - By * Ax
+/* The scaled hit distance T (t = T / det) from the edge functions and the kz coordinates. */
+#define SPMM_WT_SCALED_T(s, U, V, W, Akz, Bkz, Ckz) \
+  ((U) * ((s)->Sz * (Akz)) + (V) * ((s)->Sz * (Bkz)) + (W) * ((s)->Sz * (Ckz)))
+
 SPMM_FN int tri_intersect_wt_rel(const RayShear* s, V3 A, V3 B, V3 C, real tmin, real tmax, real* t_out,
                                  real* u_out, real* v_out) {
-  real Akz = A.z, Bkz = B.z, Ckz = C.z;
-  /* Shear and scale of the vertices. */
-  real Ax = A.x - s->Sx * Akz;
-  real Ay = A.y - s->Sy * Akz;
-  real Bx = B.x - s->Sx * Bkz;
-  real By = B.y - s->Sy * Bkz;
-  real Cx = C.x - s->Sx * Ckz;
-  real Cy = C.y - s->Sy * Ckz;
-  /* Scaled barycentric coordinates (2D edge functions). */
-  real U = Cx * By - Cy * Bx;
-  real V = Ax * Cy - Ay * Cx;
-  real W = Bx * Ay - By * Ax;
+  SPMM_WT_SHEAR_EDGES(real, s, A.x, A.y, A.z, B.x, B.y, B.z, C.x, C.y, C.z);
 #ifdef SPMM_WT_DOUBLE_FALLBACK
   /* Exactly-zero edge values: recompute in double (Section 3.3); the products of floats are
    * then exact, so the sign is correct. */
@@ -105,9 +112,7 @@ SPMM_FN int tri_intersect_wt_rel(const RayShear* s, V3 A, V3 B, V3 C, real tmin,
     return 0;
   real det = U + V + W;
   if (det == (real)0) return 0;
-  /* Scaled hit distance. */
-  real Az = s->Sz * Akz, Bz = s->Sz * Bkz, Cz = s->Sz * Ckz;
-  real T = U * Az + V * Bz + W * Cz;
+  real T = SPMM_WT_SCALED_T(s, U, V, W, A.z, B.z, C.z);
   real rcp = (real)1 / det;
   real t = T * rcp;
   if (!(t > tmin && t < tmax)) return 0; /* also rejects NaN */

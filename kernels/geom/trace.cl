@@ -6,8 +6,8 @@
 #include "geom/bvh.h" /* kernels root: also found with -I kernels by string-built programs */
 
 /* The two batch kernels of one layout: PREFIX##closest and PREFIX##occluded. */
-#define SPMM_TRACE_KERNELS(PREFIX, NODE, CLOSEST, OCCLUDED)                                    \
-  __kernel void PREFIX##closest(__global const NODE* nodes, __global const BvhTri* tris,        \
+#define SPMM_TRACE_KERNELS(PREFIX, NODE, TRI, CLOSEST, OCCLUDED)                                \
+  __kernel void PREFIX##closest(__global const NODE* nodes, __global const TRI* tris,           \
                                 __global const float4* rays, __global float4* hits,            \
                                 __global uint* flags, uint n) {                                \
     uint i = get_global_id(0);                                                                 \
@@ -19,7 +19,7 @@
     hits[i] = (float4)(h.t, h.u, h.v, as_float(h.prim));                                       \
     flags[i] = (uint)rc;                                                                       \
   }                                                                                            \
-  __kernel void PREFIX##occluded(__global const NODE* nodes, __global const BvhTri* tris,       \
+  __kernel void PREFIX##occluded(__global const NODE* nodes, __global const TRI* tris,          \
                                  __global const float4* rays, __global uint* flags, uint n) {  \
     uint i = get_global_id(0);                                                                 \
     if (i >= n) return;                                                                        \
@@ -28,5 +28,5 @@
     flags[i] = (uint)OCCLUDED(nodes, tris, r);                                                 \
   }
 
-SPMM_TRACE_KERNELS(trace_, BvhNode2, bvh_closest, bvh_occluded)
-SPMM_TRACE_KERNELS(trace8_, BvhNode8, bvh8_closest, bvh8_occluded)
+SPMM_TRACE_KERNELS(trace_, BvhNode2, BvhTri, bvh_closest, bvh_occluded)
+SPMM_TRACE_KERNELS(trace8_, BvhNode8, BvhTri4, bvh8_closest, bvh8_occluded)

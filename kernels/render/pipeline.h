@@ -66,7 +66,7 @@
 /* Scene buffers seen by the stages (buffer path; all pointers into device memory). */
 typedef struct SceneBuffers {
   const SPMM_GLOBAL BvhNodeT* bvh_nodes; /* layout by -DSPMM_BVH_WIDE8 (device policy) */
-  const SPMM_GLOBAL BvhTri* bvh_tris;
+  const SPMM_GLOBAL BvhTriT* bvh_tris;
   const SPMM_GLOBAL DevTriangle* tris;
   const SPMM_GLOBAL DevVertex* verts;
   const SPMM_GLOBAL DevMaterial* materials;

@@ -16,7 +16,7 @@
 
 /* The scene buffers in SceneBuffers order (host: Renderer::set_scene_args). */
 #define SCENE_KERNEL_PARAMS                                                                       \
-  __global const BvhNodeT *bvh_nodes, __global const BvhTri *bvh_tris,                        \
+  __global const BvhNodeT *bvh_nodes, __global const BvhTriT *bvh_tris,                       \
       __global const DevTriangle *tris, __global const DevVertex *verts,                      \
       __global const DevMaterial *materials, __global const DevTexture *textures,             \
       __global const uint *texels, __global const float *srgb_lut,                            \

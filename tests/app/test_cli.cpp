@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <cmath>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <string>
 
@@ -87,7 +88,7 @@ TEST_F(Cli, BvhMergeRatioTradesMemoryNotTheImage) {
   const std::string bunny = std::string(SPMMRT_SHARED_SCENES) + "/stanford-bunny/stanford-bunny.gltf";
   double bpt[2];
   spmmrt::Image img[2];
-  const char* ratio[2] = {"0", "1.5"};
+  const char* ratio[2] = {"0", "2"};
   for (int k = 0; k < 2; ++k) {
     std::string out = kTmp + "/merge" + std::to_string(k) + ".exr", stats = kTmp + "/merge" + std::to_string(k) + ".json";
     Result r = run("render " + bunny + " --spp 2 --res 48x48 --seed 3 --quiet --bvh-merge-ratio " + ratio[k] +
@@ -168,10 +169,15 @@ TEST_F(Cli, InterruptWritesTheImageSoFar) {
   std::string all;
   while (fgets(buf, sizeof(buf), p)) all += buf;
   pclose(p);
-  EXPECT_NE(all.find("rc=130"), std::string::npos) << all;
+  // On failure, show what the render printed (this test failed twice in parallel full-suite runs,
+  // at about 1.5 s, and never alone; the log is what will tell why).
+  std::ifstream lf(log);
+  const std::string render_log((std::istreambuf_iterator<char>(lf)), std::istreambuf_iterator<char>());
+  EXPECT_NE(all.find("rc=130"), std::string::npos) << all << "\nrender log:\n" << render_log;
   spmmrt::ImageMetadata meta;
-  spmmrt::read_image(out, &meta);
-  EXPECT_GT(std::stoi(*meta.find(spmmrt::kMetaSamples)), 0);
+  ASSERT_NO_THROW(spmmrt::read_image(out, &meta)) << render_log;
+  ASSERT_NE(meta.find(spmmrt::kMetaSamples), nullptr) << render_log;
+  EXPECT_GT(std::stoi(*meta.find(spmmrt::kMetaSamples)), 0) << render_log;
 }
 
 TEST_F(Cli, DevicesListsPoCL) {

@@ -11,6 +11,7 @@
 #include <set>
 
 #include "bvh/bvh.h"
+#include "bvh/bvh_stats.h"
 #include "bvh_test_util.h"
 #include "scene/scene.h"
 
@@ -29,11 +30,11 @@ uint32_t ubits(float f) {
 
 // The traversal that pairs with the layout (ARCHITECTURE practice 9).
 int trace_closest(const BvhData& b, const Ray& r, Hit* h) {
-  return b.layout == spmmrt::BvhLayout::Wide8 ? bvh8_closest(b.nodes8.data(), b.tris.data(), r, h)
+  return b.layout == spmmrt::BvhLayout::Wide8 ? bvh8_closest(b.nodes8.data(), b.tris4.data(), r, h)
                                               : bvh_closest(b.nodes.data(), b.tris.data(), r, h);
 }
 int trace_occluded(const BvhData& b, const Ray& r) {
-  return b.layout == spmmrt::BvhLayout::Wide8 ? bvh8_occluded(b.nodes8.data(), b.tris.data(), r)
+  return b.layout == spmmrt::BvhLayout::Wide8 ? bvh8_occluded(b.nodes8.data(), b.tris4.data(), r)
                                               : bvh_occluded(b.nodes.data(), b.tris.data(), r);
 }
 
@@ -71,24 +72,32 @@ void expect_matches_brute(const Mesh& m, const BvhData& b, const std::vector<Ray
   if (hits_out) *hits_out = hits;
 }
 
+// The stored vertices of triangle id are the input vertices of that triangle (zero-area
+// triangles are stored collapsed to vertex 0).
+void expect_stored_triangle(const Mesh& m, uint32_t id, glm::vec3 v0, glm::vec3 v1, glm::vec3 v2) {
+  glm::dvec3 e1 = glm::dvec3(m.pos[m.tri[id].y]) - glm::dvec3(m.pos[m.tri[id].x]);
+  glm::dvec3 e2 = glm::dvec3(m.pos[m.tri[id].z]) - glm::dvec3(m.pos[m.tri[id].x]);
+  bool degen = glm::cross(e1, e2) == glm::dvec3(0.0);
+  const glm::uvec3& in = m.tri[id];
+  EXPECT_EQ(v0, m.pos[in.x]);
+  EXPECT_EQ(v1, m.pos[degen ? in.x : in.y]);
+  EXPECT_EQ(v2, m.pos[degen ? in.x : in.z]);
+}
+
+glm::vec3 tri4_pos(const BvhTri4& b, int j, int k) {
+  const V3 v = bvh_tri4_vertex(&b, j, k);
+  return glm::vec3(float(v.x), float(v.y), float(v.z));
+}
+
 // Structural checks of the flattened tree: every triangle exactly once, boxes contain children.
 void check_structure(const Mesh& m, const BvhData& b, int max_leaf) {
   ASSERT_FALSE(b.nodes.empty());
   ASSERT_EQ(b.tris.size(), m.tri.size());
   std::vector<int> seen(m.tri.size(), 0);
   for (const BvhTri& t : b.tris) {
-    uint32_t id = t.id;
-    ASSERT_LT(id, m.tri.size());
-    seen[id]++;
-    // The stored vertices are the input vertices of that triangle.
-    // (Zero-area triangles are stored collapsed to vertex 0.)
-    glm::dvec3 e1 = glm::dvec3(m.pos[m.tri[id].y]) - glm::dvec3(m.pos[m.tri[id].x]);
-    glm::dvec3 e2 = glm::dvec3(m.pos[m.tri[id].z]) - glm::dvec3(m.pos[m.tri[id].x]);
-    bool degen = glm::cross(e1, e2) == glm::dvec3(0.0);
-    const glm::uvec3& in = m.tri[id];
-    EXPECT_EQ(spmmrt::bvh_tri_pos(t, 0), m.pos[in.x]);
-    EXPECT_EQ(spmmrt::bvh_tri_pos(t, 1), m.pos[degen ? in.x : in.y]);
-    EXPECT_EQ(spmmrt::bvh_tri_pos(t, 2), m.pos[degen ? in.x : in.z]);
+    ASSERT_LT(t.id, m.tri.size());
+    seen[t.id]++;
+    expect_stored_triangle(m, t.id, spmmrt::bvh_tri_pos(t, 0), spmmrt::bvh_tri_pos(t, 1), spmmrt::bvh_tri_pos(t, 2));
   }
   for (size_t i = 0; i < seen.size(); ++i) EXPECT_EQ(seen[i], 1) << "triangle " << i;
   auto inside = [](const float4& lo, const float4& hi, float x, float y, float z) {
@@ -136,10 +145,9 @@ void check_structure(const Mesh& m, const BvhData& b, int max_leaf) {
 // contain their children's lanes / triangles, empty lanes are empty.
 void check_structure8(const Mesh& m, const BvhData& b, int max_leaf) {
   ASSERT_FALSE(b.nodes8.empty());
-  ASSERT_EQ(b.tris.size(), m.tri.size());
-  std::vector<int> seen(m.tri.size(), 0), node_refs(b.nodes8.size(), 0);
-  for (const BvhTri& t : b.tris) seen.at(t.id)++;
-  for (size_t i = 0; i < seen.size(); ++i) EXPECT_EQ(seen[i], 1) << "triangle " << i;
+  ASSERT_TRUE(b.tris.empty());
+  ASSERT_GE(4 * b.tris4.size(), m.tri.size());
+  std::vector<int> seen(m.tri.size(), 0), node_refs(b.nodes8.size(), 0), slot_refs(4 * b.tris4.size(), 0);
   size_t leaf_tris = 0;
   for (size_t ni = 0; ni < b.nodes8.size(); ++ni) {
     const BvhNode8& n = b.nodes8[ni];
@@ -155,13 +163,19 @@ void check_structure8(const Mesh& m, const BvhData& b, int max_leaf) {
       }
       if (cnt > 0) {
         EXPECT_LE(cnt, uint32_t(std::max(max_leaf, spmmrt::BvhBuildOptions{}.merge_leaf)));
-        ASSERT_LE(idx + cnt, b.tris.size());
+        ASSERT_LE(idx + cnt, slot_refs.size());
+        EXPECT_EQ((idx % 4 + cnt + 3) / 4, (cnt + 3) / 4) << "a leaf touches more blocks than it needs";
         leaf_tris += cnt;
-        for (uint32_t t = idx; t < idx + cnt; ++t)
-          for (int j = 0; j < 3; ++j) {
-            const glm::vec3 v = spmmrt::bvh_tri_pos(b.tris[t], j);
-            EXPECT_TRUE(in(v.x, v.y, v.z));
-          }
+        for (uint32_t t = idx; t < idx + cnt; ++t) {
+          const BvhTri4& blk = b.tris4[t / 4];
+          const int j = int(t % 4);
+          const uint32_t id = u4_lane(blk.id, j);
+          ASSERT_LT(id, m.tri.size());
+          seen[id]++;
+          slot_refs[t]++;
+          expect_stored_triangle(m, id, tri4_pos(blk, j, 0), tri4_pos(blk, j, 1), tri4_pos(blk, j, 2));
+          for (int v = 0; v < 3; ++v) EXPECT_TRUE(in(tri4_pos(blk, j, v).x, tri4_pos(blk, j, v).y, tri4_pos(blk, j, v).z));
+        }
       } else {
         ASSERT_LT(idx, b.nodes8.size());
         EXPECT_GT(idx, ni);
@@ -175,7 +189,30 @@ void check_structure8(const Mesh& m, const BvhData& b, int max_leaf) {
     }
   }
   EXPECT_EQ(leaf_tris, m.tri.size());
+  for (size_t i = 0; i < seen.size(); ++i) EXPECT_EQ(seen[i], 1) << "triangle " << i;
   for (size_t ni = 1; ni < b.nodes8.size(); ++ni) EXPECT_EQ(node_refs[ni], 1);
+  // Every block holds a leaf triangle; its other lanes (padding) copy one of the block's own.
+  size_t padding = 0;
+  for (size_t blk = 0; blk < b.tris4.size(); ++blk) {
+    int used = -1;
+    for (int j = 0; j < 4; ++j) {
+      EXPECT_LE(slot_refs[4 * blk + size_t(j)], 1) << "slot shared by two leaves";
+      if (slot_refs[4 * blk + size_t(j)] == 1 && used < 0) used = j;
+    }
+    ASSERT_GE(used, 0) << "block " << blk << " holds no leaf triangle";
+    for (int j = 0; j < 4; ++j) {
+      if (slot_refs[4 * blk + size_t(j)] != 0) continue;
+      ++padding;
+      bool copy = false;
+      for (int k = 0; k < 4 && !copy; ++k)
+        copy = slot_refs[4 * blk + size_t(k)] == 1 && u4_lane(b.tris4[blk].id, j) == u4_lane(b.tris4[blk].id, k) &&
+               tri4_pos(b.tris4[blk], j, 0) == tri4_pos(b.tris4[blk], k, 0) &&
+               tri4_pos(b.tris4[blk], j, 1) == tri4_pos(b.tris4[blk], k, 1) &&
+               tri4_pos(b.tris4[blk], j, 2) == tri4_pos(b.tris4[blk], k, 2);
+      EXPECT_TRUE(copy) << "padding lane " << j << " of block " << blk;
+    }
+  }
+  EXPECT_EQ(padding + m.tri.size(), 4 * b.tris4.size());
 }
 
 void check_any(const Mesh& m, const BvhData& b, int max_leaf) {
@@ -194,6 +231,8 @@ void expect_identical(const BvhData& b1, const BvhData& b2) {
   EXPECT_EQ(std::memcmp(b1.nodes.data(), b2.nodes.data(), b1.nodes.size() * sizeof(BvhNode2)), 0);
   EXPECT_EQ(std::memcmp(b1.nodes8.data(), b2.nodes8.data(), b1.nodes8.size() * sizeof(BvhNode8)), 0);
   EXPECT_EQ(std::memcmp(b1.tris.data(), b2.tris.data(), b1.tris.size() * sizeof(BvhTri)), 0);
+  ASSERT_EQ(b1.tris4.size(), b2.tris4.size());
+  EXPECT_EQ(std::memcmp(b1.tris4.data(), b2.tris4.data(), b1.tris4.size() * sizeof(BvhTri4)), 0);
   EXPECT_EQ(b1.sah_cost, b2.sah_cost);
   EXPECT_EQ(b1.depth, b2.depth);
   EXPECT_EQ(b1.leaves, b2.leaves);
@@ -576,6 +615,57 @@ TEST_P(BvhP, TinyZeroAreaAndCoplanarTriangles) {
     expect_matches_brute(m, b, rays, &hits);
     EXPECT_GT(hits, 1000);
   }
+}
+
+// The statistics hooks count exactly the work of the traversal: closed-form counts for rays whose
+// path is known (two far-apart leaves; a row of 64 leaves, one of them hit).
+TEST_P(BvhP, TraversalStatsCountTheWork) {
+  // n unit right triangles in the z = 0 plane, spacing apart along x.
+  auto row_of = [](int n, float spacing) {
+    Mesh r;
+    for (int k = 0; k < n; ++k) {
+      const float x = spacing * float(k);
+      const uint32_t base = uint32_t(r.pos.size());
+      r.pos.insert(r.pos.end(), {{x, 0, 0}, {x + 1, 0, 0}, {x, 1, 0}});
+      r.tri.push_back({base, base + 1, base + 2});
+    }
+    return r;
+  };
+  const Mesh m = row_of(2, 100.f);
+  BvhBuildOptions o = opt();
+  o.max_leaf = 1;
+  o.merge_leaf = 0;
+  const BvhData b = build_bvh(m.pos, m.tri, o);
+  auto ray = [](float x, float y) {
+    return std::vector<float4>{{x, y, 1.f, 0.f}, {0.f, 0.f, -1.f, 10.f}};
+  };
+  for (bool occ : {false, true}) {
+    SCOPED_TRACE(occ ? "occlusion" : "closest");
+    // Hits triangle 0: the root node, one leaf, one triangle test.
+    spmmrt::BvhTraversalStats s = spmmrt::bvh_traversal_stats(b, ray(0.25f, 0.25f), occ);
+    EXPECT_EQ(s.rays, 1u);
+    EXPECT_EQ(s.hit_fraction, 1.0);
+    EXPECT_EQ(s.nodes_per_ray, 1.0);
+    EXPECT_EQ(s.leaves_per_ray, 1.0);
+    EXPECT_EQ(s.tris_per_ray, 1.0);
+    // Between the leaves (inside the root box) and outside it: the root only.
+    for (float x : {50.f, -5.f}) {
+      s = spmmrt::bvh_traversal_stats(b, ray(x, 0.25f), occ);
+      EXPECT_EQ(s.hit_fraction, 0.0);
+      EXPECT_EQ(s.nodes_per_ray, 1.0);
+      EXPECT_EQ(s.leaves_per_ray, 0.0);
+      EXPECT_EQ(s.tris_per_ray, 0.0);
+    }
+  }
+  // A row of 64 separated triangles: a ray through one of them tests that leaf only, after at
+  // least two and at most depth node visits.
+  const Mesh row = row_of(64, 3.f);
+  const BvhData br = build_bvh(row.pos, row.tri, o);
+  const spmmrt::BvhTraversalStats s = spmmrt::bvh_traversal_stats(br, ray(3.f * 37 + 0.25f, 0.25f), false);
+  EXPECT_EQ(s.leaves_per_ray, 1.0);
+  EXPECT_EQ(s.tris_per_ray, 1.0);
+  EXPECT_GE(s.nodes_per_ray, 2.0);
+  EXPECT_LE(s.nodes_per_ray, double(br.depth));
 }
 
 INSTANTIATE_TEST_SUITE_P(Layouts, BvhP,

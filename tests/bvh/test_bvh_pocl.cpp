@@ -92,8 +92,8 @@ TEST_P(BvhPocl, DeviceTraversalMatchesBruteForce) {
                                     b.nodes8.size() * sizeof(BvhNode8), b.nodes8.data())
                        : cl::Buffer(c.ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
                                     b.nodes.size() * sizeof(BvhNode2), b.nodes.data());
-  cl::Buffer dt(c.ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, b.tris.size() * sizeof(BvhTri),
-                b.tris.data());
+  cl::Buffer dt(c.ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, b.device_tris_bytes(),
+                const_cast<void*>(b.device_tris()));
   cl::Buffer dr(c.ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, rb.size() * sizeof(float4), rb.data());
   cl::Buffer dh(c.ctx, CL_MEM_WRITE_ONLY, n * sizeof(float4));
   cl::Buffer df(c.ctx, CL_MEM_WRITE_ONLY, n * sizeof(cl_uint));
@@ -115,8 +115,10 @@ TEST_P(BvhPocl, DeviceTraversalMatchesBruteForce) {
     bool ok = (prim == HIT_NONE) == (ref.prim == HIT_NONE) && (flags[i] & 1) == (ref.prim != HIT_NONE);
     if (ok && ref.prim != HIT_NONE) {
       ++nhit;
-      // The device evaluates the same float expressions with contraction off: exact t.
+      // The device evaluates the same float expressions with contraction off (Wide8: four
+      // triangles at a time in float4, bvh_tri4_test): exact t, and exact u, v for the same prim.
       ok = hits[i].x == ref.t && (prim == ref.prim || tri_hits_at(m, prim, rays[i], hits[i].x));
+      if (ok && prim == ref.prim) ok = hits[i].y == ref.u && hits[i].z == ref.v;
     }
     if (!ok && ++bad <= 5)
       ADD_FAILURE() << "ray " << i << " device prim " << prim << " t " << hits[i].x << " vs brute "

@@ -66,8 +66,8 @@ std::vector<DevHit> trace_device(const spmmrt::BvhData& b, const std::vector<Ray
                                     const_cast<BvhNode8*>(b.nodes8.data()))
                        : cl::Buffer(c.ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, b.nodes.size() * sizeof(BvhNode2),
                                     const_cast<BvhNode2*>(b.nodes.data()));
-  cl::Buffer dt(c.ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, b.tris.size() * sizeof(BvhTri),
-                const_cast<BvhTri*>(b.tris.data()));
+  cl::Buffer dt(c.ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, b.device_tris_bytes(),
+                const_cast<void*>(b.device_tris()));
   cl::Buffer dr(c.ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, rb.size() * sizeof(float4), rb.data());
   cl::Buffer dh(c.ctx, CL_MEM_WRITE_ONLY, n * sizeof(float4)), df(c.ctx, CL_MEM_WRITE_ONLY, n * sizeof(cl_uint));
   cl::Kernel k(geom_cl().prog, wide ? "trace8_closest" : "trace_closest");

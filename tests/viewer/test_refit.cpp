@@ -108,7 +108,7 @@ int expect_brute_hits(const Soup& s, std::mt19937& g, Trace trace) {
 }
 
 // Wide8: every used lane's box contains its triangles (leaf) or every used lane of its node.
-void expect_contained8(const std::vector<BvhNode8>& nodes, const std::vector<BvhTri>& tris) {
+void expect_contained8(const std::vector<BvhNode8>& nodes, const std::vector<BvhTri4>& tris4) {
   for (const BvhNode8& n : nodes)
     for (int k = 0; k < 8; ++k) {
       if (n.lane[k] == BVH_INVALID) continue;
@@ -116,8 +116,11 @@ void expect_contained8(const std::vector<BvhNode8>& nodes, const std::vector<Bvh
       auto in = [&](const glm::vec3& p) { return glm::all(glm::lessThanEqual(lo, p)) && glm::all(glm::lessThanEqual(p, hi)); };
       const uint32_t cnt = bvh8_lane_count(n.lane[k]), idx = bvh8_lane_index(n.lane[k]);
       if (cnt > 0) {
-        for (uint32_t i = idx; i < idx + cnt; ++i)
-          for (int v = 0; v < 3; ++v) ASSERT_TRUE(in(spmmrt::bvh_tri_pos(tris[i], v)));
+        for (uint32_t t = idx; t < idx + cnt; ++t)
+          for (int v = 0; v < 3; ++v) {
+            const V3 p = bvh_tri4_vertex(&tris4[t / 4], int(t % 4), v);
+            ASSERT_TRUE(in(glm::vec3(float(p.x), float(p.y), float(p.z))));
+          }
       } else {
         const BvhNode8& c = nodes[idx];
         for (int j = 0; j < 8; ++j)
@@ -163,7 +166,8 @@ TEST(BvhRefit, MovedGeometryTraversesLikeBruteForce) {
 }
 
 // The same for the CPU layout with merged leaves (lanes of several triangles): the refit unpacks
-// the lanes, keeps every box around its triangles, and traversal still finds the brute-force hit.
+// the lanes' blocks, keeps every box around its triangles, and traversal still finds the
+// brute-force hit.
 TEST(BvhRefit, Wide8MergedLeavesMovedGeometryTraversesLikeBruteForce) {
   Soup s = random_soup(400, 3);
   BvhBuildOptions o;
@@ -177,17 +181,18 @@ TEST(BvhRefit, Wide8MergedLeavesMovedGeometryTraversesLikeBruteForce) {
   ASSERT_GT(widest, uint32_t(o.max_leaf));  // merged leaves are present
   // Unmoved: the builder's boxes and SAH.
   std::vector<BvhNode8> nodes = b.nodes8;
-  std::vector<BvhTri> tris = b.tris;
-  EXPECT_NEAR(bvh8_refit(nodes, tris, s.pos, s.tri), b.sah_cost, 1e-4 * b.sah_cost);
+  std::vector<BvhTri4> tris4 = b.tris4;
+  EXPECT_NEAR(bvh8_refit(nodes, tris4, s.pos, s.tri), b.sah_cost, 1e-4 * b.sah_cost);
   EXPECT_EQ(std::memcmp(nodes.data(), b.nodes8.data(), nodes.size() * sizeof(BvhNode8)), 0);
+  EXPECT_EQ(std::memcmp(tris4.data(), b.tris4.data(), tris4.size() * sizeof(BvhTri4)), 0);
   std::mt19937 g(7);
   std::uniform_real_distribution<float> U(-1.0f, 1.0f);
   for (size_t t = 0; t < s.tri.size(); ++t) {
     glm::vec3 d = t % 3 ? 0.3f * glm::vec3(U(g), U(g), U(g)) : glm::vec3(0, 5, 0);
     for (int k = 0; k < 3; ++k) s.pos[s.tri[t][k]] += d;
   }
-  EXPECT_GT(bvh8_refit(b.nodes8, b.tris, s.pos, s.tri), 0.0);
-  expect_contained8(b.nodes8, b.tris);
-  int hits = expect_brute_hits(s, g, [&](const Ray& r, Hit* h) { bvh8_closest(b.nodes8.data(), b.tris.data(), r, h); });
+  EXPECT_GT(bvh8_refit(b.nodes8, b.tris4, s.pos, s.tri), 0.0);
+  expect_contained8(b.nodes8, b.tris4);
+  int hits = expect_brute_hits(s, g, [&](const Ray& r, Hit* h) { bvh8_closest(b.nodes8.data(), b.tris4.data(), r, h); });
   EXPECT_GT(hits, 300);
 }
