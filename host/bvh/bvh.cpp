@@ -472,8 +472,6 @@ void bvh_tri4_set(BvhTri4& b, int j, const BvhTri& t) {
 namespace {
 
 // The device triangles in reference order (the leaf order of both layouts), filled by `threads`
-// threads over contiguous blocks.
-// The device triangles in reference order (the leaf order of both layouts), filled by `threads`
 // threads over contiguous blocks. For Wide8 they are regrouped into blocks afterwards
 // (make_leaf_blocks).
 void emit_triangles(const std::vector<Ref>& refs, const std::vector<glm::vec3>& pos,
@@ -521,6 +519,9 @@ void make_leaf_blocks(BvhData& out, int threads) {
     throw InputError("build_bvh: too many triangle slots for Wide8 (" + std::to_string(p) + ")");
   out.tris4.resize((size_t(p) + 3) / 4);
   std::vector<uint8_t> used(4 * out.tris4.size(), 0);  // per slot: 1 = a leaf's triangle
+  // Two threads may write different lanes of the block shared at their range boundary: distinct
+  // float / uint members (the host float4 is a struct of scalars, compat/cpp.h), and distinct
+  // bytes of `used`, so no data race.
   auto fill = [&](size_t begin, size_t end) {
     for (size_t i = begin; i < end; ++i) {
       uint32_t q = node_slot[i];

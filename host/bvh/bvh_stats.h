@@ -15,7 +15,8 @@ struct BvhTraversalStats {
   double hit_fraction = 0;     // closest: rays with a hit; occlusion: occluded rays
   double nodes_per_ray = 0;    // node visits (BvhNode2: one node = two boxes; BvhNode8: eight)
   double leaves_per_ray = 0;   // leaves (BvhNode2 children / BvhNode8 lanes) whose box was hit
-  double tris_per_ray = 0;     // ray/triangle tests
+  double tris_per_ray = 0;     // triangles of the tested leaves (the Wide8 device tests them four
+                               // lanes of a block at a time: a leaf of 2 is one block test)
 };
 
 // Traces rays (two float4 per ray: origin.xyz + tmin, dir.xyz + tmax, the ray-dump layout)

@@ -113,16 +113,20 @@ SPMM_FN int bvh_tri4_lane_test(const SPMM_GLOBAL BvhTri4* b, int j, const RayShe
 /* All four lanes of a block at once: the arithmetic of tri_intersect_wt_rel (SPMM_WT_SHEAR_EDGES,
  * SPMM_WT_SCALED_T) in float4, lane by lane the same operations in the same order (contraction is
  * off), so the same t, u, v bit for bit. Returns the mask of lanes hit in (tmin, tmax), with their
- * t, u, v, or -1 when some edge function is exactly zero: the caller then runs the one-triangle
- * test, whose double fallback (Woop et al., Section 3.3) settles the sign. */
-SPMM_FN int bvh_tri4_test(const SPMM_GLOBAL BvhTri4* b, const RayShear* s, V3 op, real tmin, real tmax, float4* t_out,
-                          float4* u_out, float4* v_out) {
+ * t, u, v, or -1 when some edge function of a lane in [lo, hi) is exactly zero: the caller then
+ * runs the one-triangle test on its lanes, whose double fallback (Woop et al., Section 3.3)
+ * settles the sign (also for a triangle collapsed to a point, which always has U = V = W = 0). */
+SPMM_FN int bvh_tri4_test(const SPMM_GLOBAL BvhTri4* b, int lo, int hi, const RayShear* s, V3 op, real tmin,
+                          real tmax, float4* t_out, float4* u_out, float4* v_out) {
   const float4 Az = b->p[s->kz] - op.z, Bz = b->p[3 + s->kz] - op.z, Cz = b->p[6 + s->kz] - op.z;
   SPMM_WT_SHEAR_EDGES(float4, s, b->p[s->kx] - op.x, b->p[s->ky] - op.y, Az, b->p[3 + s->kx] - op.x,
                       b->p[3 + s->ky] - op.y, Bz, b->p[6 + s->kx] - op.x, b->p[6 + s->ky] - op.y, Cz);
   /* No early exit for blocks where every lane is outside: that branch is as unpredictable as the
    * hits and cost 5-15% on the bunny's and Spot's rays (same-process A/B); the division is cheaper. */
-  if (any((U == 0.0f) | (V == 0.0f) | (W == 0.0f))) return -1;
+  /* Only the lanes [lo, hi) of the leaf being tested can send the block to the fallback. */
+  const int4 lane = (int4)(0, 1, 2, 3);
+  const int4 mine = (lane >= lo) & (lane < hi);
+  if (any(((U == 0.0f) | (V == 0.0f) | (W == 0.0f)) & mine)) return -1;
   const int4 outside = ((U < 0.0f) | (V < 0.0f) | (W < 0.0f)) & ((U > 0.0f) | (V > 0.0f) | (W > 0.0f));
   const float4 det = U + V + W;
   const float4 T = SPMM_WT_SCALED_T(s, U, V, W, Az, Bz, Cz);
@@ -155,7 +159,7 @@ SPMM_FN int bvh8_leaf(const SPMM_GLOBAL BvhTri4* blocks, uint first, uint count,
     const int lo = bvh_tri4_lo(s), hi = bvh_tri4_hi(s, end);
 #ifdef SPMM_DEVICE
     float4 t4, u4, v4;
-    const int m = bvh_tri4_test(b, sh, op, tmin, *tmax, &t4, &u4, &v4);
+    const int m = bvh_tri4_test(b, lo, hi, sh, op, tmin, *tmax, &t4, &u4, &v4);
     if (m == 0) continue;
 #endif
     for (int j = lo; j < hi; ++j) {
