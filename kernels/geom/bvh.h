@@ -50,7 +50,6 @@ SPMM_FN V3 bvh_tri_vertex(const SPMM_GLOBAL BvhTri* t, int k) {
  * (the builder bounds the depth so this does not happen; kernels count it in the status buffer). */
 #define BVH_STACK_OVERFLOW 2
 
-/* Triangle t of the leaf-ordered array against the ray. */
 /* Vertex k of triangle q relative to the ray origin in the ray's axis order (op: the origin
  * permuted by ray_shear_permute): coordinates loaded by index instead of selected per component
  * (3-10% more rays per second on every ray kind and benchmark scene than building V3 vertices
@@ -59,6 +58,7 @@ SPMM_FN V3 bvh_tri_vertex_rel(const SPMM_GLOBAL BvhTri* q, int k, const RayShear
   return v3((real)q->p[3 * k + sh->kx] - op.x, (real)q->p[3 * k + sh->ky] - op.y, (real)q->p[3 * k + sh->kz] - op.z);
 }
 
+/* Triangle t of the leaf-ordered array against the ray. */
 SPMM_FN int bvh_tri_test(const SPMM_GLOBAL BvhTri* tris, uint t, const RayShear* sh, V3 op, real tmin,
                          real tmax, real* th, real* uh, real* vh) {
   const SPMM_GLOBAL BvhTri* q = tris + t;
@@ -68,7 +68,7 @@ SPMM_FN int bvh_tri_test(const SPMM_GLOBAL BvhTri* tris, uint t, const RayShear*
 
 /* Leaf triangles first .. first + count - 1 against the ray, keeping the closest: a triangle
  * replaces the current best only when strictly closer (the accept order of every traversal).
- * Shrinks *tmax and updates *best, *bu, *bv. Shared by both layouts. */
+ * Shrinks *tmax and updates *best, *bu, *bv. BVH2 leaves (Wide8 leaves: bvh8_leaf, bvh_wide.h). */
 SPMM_FN void bvh_leaf_closest(const SPMM_GLOBAL BvhTri* tris, uint first, uint count, const RayShear* sh, V3 o,
                               real tmin, real* tmax, uint* best, real* bu, real* bv) {
   const V3 op = ray_shear_permute(sh, o);

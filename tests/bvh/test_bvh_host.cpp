@@ -238,6 +238,18 @@ void expect_identical(const BvhData& b1, const BvhData& b2) {
   EXPECT_EQ(b1.leaves, b2.leaves);
 }
 
+// The two-thread build of m with options o, structure-checked, after checking that the
+// one-thread build is byte-identical to it.
+BvhData build_thread_independent(const Mesh& m, BvhBuildOptions o) {
+  o.threads = 2;
+  BvhData b2 = build_bvh(m.pos, m.tri, o);
+  check_any(m, b2, o.max_leaf);
+  o.threads = 1;
+  const BvhData b1 = build_bvh(m.pos, m.tri, o);
+  expect_identical(b1, b2);
+  return b2;
+}
+
 V3 tri_normal(const Mesh& m, uint32_t prim) {
   glm::vec3 a = m.pos[m.tri[prim].x], bb = m.pos[m.tri[prim].y], c = m.pos[m.tri[prim].z];
   return to_v3(glm::normalize(glm::cross(bb - a, c - a)));
@@ -276,13 +288,7 @@ TEST_P(BvhP, StructureSoupSphereGrid) {
 TEST_P(BvhP, ParallelLargeSoup) {
   std::mt19937 rng(2);
   Mesh m = make_soup(70000, rng, 1.f, 0.01f);
-  BvhBuildOptions o = opt();
-  o.threads = 2;
-  BvhData b2 = build_bvh(m.pos, m.tri, o);
-  check_any(m, b2, o.max_leaf);
-  o.threads = 1;
-  BvhData b1 = build_bvh(m.pos, m.tri, o);
-  expect_identical(b1, b2);
+  BvhData b2 = build_thread_independent(m, opt());
   std::vector<Ray> rays = random_rays(m, 100, rng);
   expect_matches_brute(m, b2, rays);
 }
@@ -304,14 +310,9 @@ TEST_P(BvhP, OutlierChainOnTwoThreads) {
     m.tri.push_back({b, b + 1, b + 2});
   }
   BvhBuildOptions o = opt();
-  o.threads = 2;
   o.max_leaf = 1;  // 2N - 1 binary nodes: no slack in the pool besides the tasks' spare blocks
   o.merge_leaf = 0;
-  BvhData b2 = build_bvh(m.pos, m.tri, o);
-  check_any(m, b2, o.max_leaf);
-  o.threads = 1;
-  BvhData b1 = build_bvh(m.pos, m.tri, o);
-  expect_identical(b1, b2);
+  BvhData b2 = build_thread_independent(m, o);
   if (GetParam() == spmmrt::BvhLayout::Bvh2) {
     EXPECT_GT(b2.depth, 28u);  // the chain is there (a balanced tree would be about 16 deep)
   }
