@@ -17,7 +17,9 @@ int main(int argc, char** argv) {
   int nu = 1024, nv = 512, threads = 2, max_leaf = 4, bins = 16, reps = 3;
   BvhBuildOptions defaults;
   int merge_leaf = defaults.merge_leaf;
+  int bin_sample = defaults.bin_sample;
   double merge_ratio = defaults.merge_ratio;
+  int sah_block = defaults.sah_block;
   std::string layout = "wide8";
   app.add_option("--gltf", bunny, "glTF scene to build (default: the shared bunny)");
   app.add_option("--nu", nu, "synthetic sphere segments around");
@@ -30,6 +32,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"wide8", "bvh2"}));
   app.add_option("--merge-leaf", merge_leaf, "Wide8: merge subtrees of at most this many triangles");
   app.add_option("--merge-ratio", merge_ratio, "Wide8: merge only where count <= ratio x subtree SAH");
+  app.add_option("--bin-sample", bin_sample, "nodes of >= 16 x this many triangles bin a regular sample of this size (0 = all)");
+  app.add_option("--sah-block", sah_block, "SAH intersection cost per block of this many triangles (0 = layout default)");
   app.add_option("--scene", scenes, "extra glTF scenes to build");
   CLI11_PARSE(app, argc, argv);
   try {
@@ -46,6 +50,8 @@ int main(int argc, char** argv) {
       o.layout = layout == "bvh2" ? BvhLayout::Bvh2 : BvhLayout::Wide8;
       o.merge_leaf = merge_leaf;
       o.merge_ratio = merge_ratio;
+      o.sah_block = sah_block;
+      o.bin_sample = bin_sample;
       BvhData best;
       for (int r = 0; r < reps; ++r) {
         BvhData b = build_bvh(m.pos, m.tri, o);
@@ -58,9 +64,16 @@ int main(int argc, char** argv) {
                      {"bins", bins},
                      {"build_ms", best.build_ms},
                      {"mtris_per_s", m.tri.size() / (best.build_ms * 1e3)},
+                     {"phases_ms", {{"refs", best.phases.refs_ms},
+                                    {"tree", best.phases.tree_ms},
+                                    {"flatten", best.phases.flatten_ms},
+                                    {"triangles", best.phases.triangles_ms}}},
                      {"layout", layout},
                      {"merge_leaf", merge_leaf},
                      {"merge_ratio", merge_ratio},
+                     {"sah_block", best.sah_block},
+                     {"bin_sample", bin_sample},
+                     {"binary_sah_cost", best.binary_sah},
                      {"nodes", best.nodes.size() + best.nodes8.size()},
                      {"leaves", best.leaves},
                      {"depth", best.depth},

@@ -61,7 +61,8 @@ EmbreeScene embree_build(const perf::TriMesh& m, int threads, RTCDevice dev = nu
 }
 
 // SAH cost of Embree's generic builder (rtcBuildBVH, MEDIUM, binary, leaves <= max_leaf,
-// C_trav = C_isect = 1) measured with the same formula as spmmrt's BvhData::sah_cost.
+// C_trav = 1, C_isect = 1 per block of sah_block triangles, the builder's sahBlockSize) measured
+// with the same formula as spmmrt's BvhData::binary_sah (sah_block 1: BvhData::sah_cost of BVH2).
 struct EmbNode {
   bool leaf = false;
   unsigned count = 0;
@@ -87,18 +88,18 @@ void* emb_create_leaf(RTCThreadLocalAllocator a, const RTCBuildPrimitive*, size_
   l->count = unsigned(n);
   return l;
 }
-double emb_sah(const EmbNode* n, double area, double inv_root) {
-  if (n->leaf) return double(n->count) * area * inv_root;
+double emb_sah(const EmbNode* n, double area, double inv_root, unsigned block) {
+  if (n->leaf) return double((n->count + block - 1) / block) * area * inv_root;
   double s = area * inv_root;
   for (int i = 0; i < 2; ++i)
-    if (n->kid[i]) s += emb_sah(n->kid[i], n->kid_area[i], inv_root);
+    if (n->kid[i]) s += emb_sah(n->kid[i], n->kid_area[i], inv_root, block);
   return s;
 }
 
 struct EmbreeSah {
   double build_ms = 0, sah = 0;
 };
-EmbreeSah embree_builder_sah(RTCDevice dev, const perf::TriMesh& m, int max_leaf) {
+EmbreeSah embree_builder_sah(RTCDevice dev, const perf::TriMesh& m, int max_leaf, unsigned block) {
   std::vector<RTCBuildPrimitive> prims(m.tri.size());
   RTCBounds root{INFINITY, INFINITY, INFINITY, 0, -INFINITY, -INFINITY, -INFINITY, 0};
   for (size_t i = 0; i < m.tri.size(); ++i) {
@@ -114,6 +115,7 @@ EmbreeSah embree_builder_sah(RTCDevice dev, const perf::TriMesh& m, int max_leaf
   args.buildQuality = RTC_BUILD_QUALITY_MEDIUM;
   args.maxBranchingFactor = 2;
   args.maxLeafSize = unsigned(max_leaf);
+  args.sahBlockSize = block;
   args.maxDepth = 64;
   args.traversalCost = 1.f;
   args.intersectionCost = 1.f;
@@ -130,7 +132,7 @@ EmbreeSah embree_builder_sah(RTCDevice dev, const perf::TriMesh& m, int max_leaf
   EmbreeSah out;
   out.build_ms = perf::now_ms() - t0;
   double ra = box_area(&root);
-  out.sah = emb_sah(r, ra, 1.0 / ra);
+  out.sah = emb_sah(r, ra, 1.0 / ra, block);
   if (r->leaf) out.sah += 1.0;  // as spmmrt counts a root leaf's node
   rtcReleaseBVH(bvh);
   return out;
@@ -398,11 +400,12 @@ void secondary_rays(const perf::TriMesh& m, const View& f, const std::vector<flo
 
 int main(int argc, char** argv) {
   CLI::App app{"spmmrt (PoCL) versus Embree 3: build and trace"};
+  int bin_sample = BvhBuildOptions{}.bin_sample;
   std::string gltf;
   int nu = 1024, nv = 512, width = 512, height = 512, threads = 2, max_leaf = 4, merge_leaf = BvhBuildOptions{}.merge_leaf;
   std::string variant_opts;
   int build_reps = 3;
-  int variant_merge_leaf = -1;
+  int variant_merge_leaf = -1, sah_block = 0, variant_sah_block = -1;
   double merge_ratio = BvhBuildOptions{}.merge_ratio, variant_merge_ratio = -1;
   float ao_frac = 0.1f;
   std::vector<std::string> dumps;
@@ -423,6 +426,9 @@ int main(int argc, char** argv) {
                  "also trace a Wide8 BVH built with this merge_leaf (reported as pocl_wide8_variant)");
   app.add_option("--merge-ratio", merge_ratio, "Wide8: merge only where count <= ratio x subtree SAH cost");
   app.add_option("--variant-merge-ratio", variant_merge_ratio, "merge_ratio of the variant BVH");
+  app.add_option("--bin-sample", bin_sample, "nodes of >= 16 x this many triangles bin a regular sample of this size (0 = all)");
+  app.add_option("--sah-block", sah_block, "Wide8: SAH intersection cost per block of this many triangles (0 = layout default)");
+  app.add_option("--variant-sah-block", variant_sah_block, "sah_block of the variant BVH");
   app.add_option("--merge-leaf", merge_leaf, "Wide8: merge subtrees of at most this many triangles into a leaf lane");
   app.add_option("--ao-radius", ao_frac, "AO ray length as a fraction of the bounding radius");
   app.add_option("--rays", dumps, "extra ray dump file(s) to trace (see perf_util.h)");
@@ -451,6 +457,8 @@ int main(int argc, char** argv) {
     bo.layout = BvhLayout::Wide8;
     bo.merge_leaf = merge_leaf;
     bo.merge_ratio = merge_ratio;
+    bo.sah_block = sah_block;
+    bo.bin_sample = bin_sample;
     BvhData ours8 = build_bvh(m.pos, m.tri, bo);
     EmbreeScene emb = embree_build(m, threads);
     // Build times: ours (Wide8, the CPU layout) and Embree's scene build interleaved, best of
@@ -462,15 +470,17 @@ int main(int argc, char** argv) {
       emb_best = std::min(emb_best, again.build_ms);
       rtcReleaseScene(again.scene);
     }
-    const bool variant_bvh = variant_merge_leaf >= 0 || variant_merge_ratio >= 0;
+    const bool variant_bvh = variant_merge_leaf >= 0 || variant_merge_ratio >= 0 || variant_sah_block >= 0;
     const bool variant = !variant_opts.empty() || variant_bvh;
     BvhData ours8v;
     if (variant_bvh) {
       if (variant_merge_leaf >= 0) bo.merge_leaf = variant_merge_leaf;
       if (variant_merge_ratio >= 0) bo.merge_ratio = variant_merge_ratio;
+      if (variant_sah_block >= 0) bo.sah_block = variant_sah_block;
       ours8v = build_bvh(m.pos, m.tri, bo);
     }
-    EmbreeSah esah = embree_builder_sah(emb.dev, m, max_leaf);
+    EmbreeSah esah = embree_builder_sah(emb.dev, m, max_leaf, 1);
+    EmbreeSah esah8 = embree_builder_sah(emb.dev, m, max_leaf, ours8.sah_block);
     out["build"] = {{"spmmrt_ms", ours.build_ms},
                     {"embree_scene_medium_ms", emb.build_ms},
                     {"embree_builder_bvh2_ms", esah.build_ms},
@@ -494,7 +504,13 @@ int main(int argc, char** argv) {
                   {"embree_builder_bvh2", esah.sah},
                   {"ratio_spmmrt_over_embree", ours.sah_cost / esah.sah},
                   {"note", "C_trav = C_isect = 1, normalised by root area, binary tree, max leaf " +
-                               std::to_string(max_leaf) + "; Embree via rtcBuildBVH MEDIUM"}};
+                               std::to_string(max_leaf) + "; Embree via rtcBuildBVH MEDIUM"},
+                  {"wide8_binary", {{"spmmrt", ours8.binary_sah},
+                                    {"embree_builder", esah8.sah},
+                                    {"ratio_spmmrt_over_embree", ours8.binary_sah / esah8.sah},
+                                    {"sah_block", ours8.sah_block},
+                                    {"note", "the binary tree the Wide8 layout is collapsed from; C_isect = 1 per block of "
+                                             "sah_block triangles (Embree: sahBlockSize)"}}}};
 
     View f;
     f.lo = ours.bounds_min;

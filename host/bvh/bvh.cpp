@@ -13,6 +13,7 @@
 #include <condition_variable>
 #include <deque>
 #include <exception>
+#include <functional>
 #include <mutex>
 #include <limits>
 #include <memory>
@@ -70,6 +71,14 @@ struct VBox {
   }
 };
 
+// Half the surface areas of three non-empty boxes, as one vector (lane a = box a, lane 3 = 0):
+// the expression of VBox::half_area, lane by lane.
+inline v4 half_areas3(const VBox b[3]) {
+  const v4 e0 = b[0].hi - b[0].lo, e1 = b[1].hi - b[1].lo, e2 = b[2].hi - b[2].lo;
+  const v4 ex = {e0[0], e1[0], e2[0], 0.f}, ey = {e0[1], e1[1], e2[1], 0.f}, ez = {e0[2], e1[2], e2[2], 0.f};
+  return ex * ey + ey * ez + ez * ex;
+}
+
 // One reference per triangle: its box, the triangle id in hi.w (bits). Centroids are taken as
 // lo + hi (twice the centroid: the factor cancels in the bin mapping). The id lane is masked
 // off before any arithmetic: small ids are subnormal floats, and subnormal operands cost a
@@ -90,6 +99,7 @@ struct BNode {
   uint32_t start, count;  // leaf range in refs (count > 0 only for leaves)
   uint32_t size;        // triangles in the subtree: refs[start, start + size)
   float cost;           // SAH cost of the subtree relative to its box (C_trav = C_isect = 1)
+  float sah;            // the same in the build's cost units (C_isect per block of sah_block)
   float area;           // surface area of the box
   Box box() const {
     Box b;
@@ -103,8 +113,10 @@ static_assert(std::is_trivially_default_constructible<BNode>::value, "BNode pool
 // Below this depth the SAH split is used; beyond it object-median splits bound the depth
 // (<= kMedianDepth + log2(N) levels), so the 64-entry traversal stack cannot overflow.
 constexpr int kMedianDepth = 30;
-constexpr size_t kParallelMin = 4096;       // subtrees at least this large may be another thread's task
-constexpr size_t kParallelMeshMin = 32768;  // smaller meshes are built on one thread
+constexpr size_t kParallelMin = 4096;       // subtrees at least this large may be another thread's task ...
+constexpr size_t kParallelMinSmall = 256;   // ... or N / 8 in smaller meshes, but at least this
+constexpr size_t kParallelTreeMin = 4096;   // smaller meshes: the binary tree on one thread
+constexpr size_t kParallelMeshMin = 32768;  // smaller meshes: flattening and the triangles on one thread
 constexpr int kMaxBins = 64;
 constexpr float kMaxCoordinate = 1e37f;  // |x| above this is rejected (sums of 4 stay finite)
 
@@ -121,36 +133,94 @@ struct BinMap {
   }
 };
 
-// Threads that are always joined (also when the code that started them throws), and whose
-// first exception is rethrown by join(): a failure in a builder thread (say bad_alloc on a huge
-// mesh) becomes an exception of build_bvh, never std::terminate.
+// Worker threads kept for the life of the process: starting a std::thread cost about 50-100 us,
+// a tenth of the build of a mesh of a few thousand triangles, so such meshes were built on one
+// thread. A job never waits for a worker: one is started when none is idle, so jobs of
+// concurrent builds (or of two groups of one build) run at once, as separate threads did.
+class WorkerPool {
+ public:
+  static WorkerPool& get() {
+    static WorkerPool pool;
+    return pool;
+  }
+  void submit(std::function<void()> job) {
+    std::lock_guard<std::mutex> lock(mu_);
+    jobs_.push_back(std::move(job));
+    if (idle_ > 0) {
+      --idle_;  // reserved for this job: a second submit before it wakes starts another worker
+      cv_.notify_one();
+    } else {
+      workers_.emplace_back([this] { loop(); });
+    }
+  }
+  ~WorkerPool() {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    for (std::thread& t : workers_) t.join();
+  }
+
+ private:
+  void loop() {
+    std::unique_lock<std::mutex> lock(mu_);
+    for (;;) {
+      cv_.wait(lock, [this] { return stop_ || !jobs_.empty(); });
+      if (jobs_.empty()) return;  // stop_
+      std::function<void()> job = std::move(jobs_.front());
+      jobs_.pop_front();
+      lock.unlock();
+      job();  // does not throw (ThreadGroup catches)
+      lock.lock();
+      ++idle_;
+    }
+  }
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<std::function<void()>> jobs_;
+  std::vector<std::thread> workers_;
+  int idle_ = 0;  // workers waiting and not yet reserved by a submit
+  bool stop_ = false;
+};
+
+// Jobs on the worker pool that are always joined (also when the code that started them throws),
+// and whose first exception is rethrown by join(): a failure in a builder thread (say bad_alloc
+// on a huge mesh) becomes an exception of build_bvh, never std::terminate.
 class ThreadGroup {
  public:
-  ~ThreadGroup() { join_all(); }
+  ~ThreadGroup() { wait(); }
   template <class F>
   void run(F f) {
-    threads_.emplace_back([this, f] {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      ++running_;
+    }
+    WorkerPool::get().submit([this, f] {
+      std::exception_ptr e;
       try {
         f();
       } catch (...) {
-        std::lock_guard<std::mutex> lock(mu_);
-        if (!error_) error_ = std::current_exception();
+        e = std::current_exception();
       }
+      std::lock_guard<std::mutex> lock(mu_);
+      if (e && !error_) error_ = e;
+      if (--running_ == 0) done_.notify_all();  // under the lock: the group may go right after
     });
   }
   void join() {
-    join_all();
+    wait();
     if (error_) std::rethrow_exception(error_);
   }
 
  private:
-  void join_all() {
-    for (std::thread& t : threads_)
-      if (t.joinable()) t.join();
-    threads_.clear();
+  void wait() {
+    std::unique_lock<std::mutex> lock(mu_);
+    done_.wait(lock, [this] { return running_ == 0; });
   }
-  std::vector<std::thread> threads_;
   std::mutex mu_;
+  std::condition_variable done_;
+  int running_ = 0;
   std::exception_ptr error_;
 };
 
@@ -171,8 +241,14 @@ struct Task {
 struct Builder {
   std::vector<Ref>& refs;
   int max_leaf;
+  uint32_t bin_sample = 0;  // BvhBuildOptions::bin_sample
+  // The SAH's intersection cost is paid per block of 2^block_shift triangles (Wide8: the
+  // four-wide leaf test, as Embree's sahBlockSize; BVH2: one triangle at a time).
+  uint32_t block_shift = 0;
+  uint32_t blocks(uint32_t n) const { return (n + (1u << block_shift) - 1) >> block_shift; }
   int bins;
   int threads;
+  size_t parallel_min;            // subtrees at least this large may be another thread's task
   size_t capacity;                // 2N - 1 nodes plus one partly used block per task
   std::unique_ptr<BNode[]> pool;
   std::atomic<uint32_t> used{1};  // slot 0 is the root
@@ -187,15 +263,16 @@ struct Builder {
   int busy = 0;  // threads holding a task (under mu)
   bool failed = false;  // a task threw: everybody stops (under mu)
   std::exception_ptr error;  // its exception (under mu)
-  // Tasks are limited to N / kParallelMin (beyond, subtrees are built inline; the tree does not
+  // Tasks are limited to N / parallel_min (beyond, subtrees are built inline; the tree does not
   // change), so the last, partly used block of each task fits the pool's spare blocks.
   std::atomic<int64_t> spawn_budget;
 
-  Builder(std::vector<Ref>& r, int leaf, int nbins, int nthreads)
-      : refs(r), max_leaf(leaf), bins(nbins), threads(nthreads),
-        capacity(2 * r.size() + (r.size() / kParallelMin + 2) * kBlock),
+  Builder(std::vector<Ref>& r, int leaf, uint32_t shift, int nbins, int nthreads)
+      : refs(r), max_leaf(leaf), block_shift(shift), bins(nbins), threads(nthreads),
+        parallel_min(std::min(kParallelMin, std::max<size_t>(kParallelMinSmall, r.size() / 8))),
+        capacity(2 * r.size() + (r.size() / parallel_min + 2) * kBlock),
         pool(new BNode[capacity]),
-        spawn_budget(int64_t(r.size() / kParallelMin)) {}
+        spawn_budget(int64_t(r.size() / parallel_min)) {}
 
   // Two consecutive slots for the children of a node.
   uint32_t reserve2(Slots& sl) {
@@ -214,6 +291,7 @@ struct Builder {
     const BNode &l = pool[n.kid[0]], &r = pool[n.kid[1]];
     const float a = 0.5f * n.area;
     n.cost = a > 0.f ? 1.f + 0.5f * (l.area * l.cost + r.area * r.cost) / a : 1.f + std::max(l.cost, r.cost);
+    n.sah = a > 0.f ? 1.f + 0.5f * (l.area * l.sah + r.area * r.sah) / a : 1.f + std::max(l.sah, r.sah);
   }
 
   // Builds the tree over all references; returns the root's node index (0).
@@ -285,10 +363,32 @@ struct Builder {
     auto make_leaf = [&] {
       node.count = count;
       node.cost = float(count);
+      node.sah = float(blocks(count));
       return true;
     };
     if (count == 1) return make_leaf();
-    const float leaf_cost = float(count);  // C_isect * N
+    const float leaf_cost = float(blocks(count));  // C_isect * blocks(N)
+    // A leaf without binning where no split can be cheaper. Every split's SAH term
+    // A_L b(n_L) + A_R b(n_R) (b = blocks) is at least the sum of the references' own box areas
+    // divided by the block size (a child's box contains each of its references' boxes, and
+    // b(n) >= n / block), and at least the largest of them (both sides pay one block or more),
+    // so 1 + bound / A bounds the split cost from below. The margin keeps the decision the
+    // binned one would take despite rounding (the bound and the binned cost round differently).
+    // Most nodes of 2-4 triangles end here (all of them for blocks of 4): they were binned and
+    // then made leaves anyway, at 300-400 cycles each.
+    if (count <= uint32_t(max_leaf) && depth < kMedianDepth) {
+      float sum = 0.f, largest = 0.f;
+      for (uint32_t i = start; i < start + count; ++i) {
+        VBox b;
+        b.grow(refs[i].lo, refs[i].hi());
+        const float ai = b.half_area();
+        sum += ai;
+        largest = std::max(largest, ai);
+      }
+      const float bound = std::max(std::ldexp(sum, -int(block_shift)), largest);
+      const float a = box.half_area();
+      if (a > 0.f && leaf_cost <= 1.f + 0.9999f * bound / a) return make_leaf();
+    }
     // Best SAH split over all axes (bin boundaries).
     int best_axis = -1, best_split = 0;
     float best_cost = std::numeric_limits<float>::infinity();
@@ -328,14 +428,19 @@ struct Builder {
           cnt[s][a][b[a]]++;
         }
       };
+      // Nodes of at least 16 x bin_sample references bin every stride-th one (about bin_sample
+      // of them): binning these nodes reads the references from memory, and the split of a
+      // large node is well estimated from a regular sample (the counts are scaled alike on
+      // both sides; the partition below is exact).
       const Ref* r = refs.data() + start;
-      uint32_t i = 0;
+      const uint32_t stride = bin_sample > 0 && count >= 16 * bin_sample ? count / bin_sample : 1;
+      uint32_t i = 0, binned = 0;
       if (sets == 2)
-        for (; i + 1 < count; i += 2) {
+        for (; i + stride < count; i += 2 * stride, binned += 2) {
           add(0, r[i]);
-          add(1, r[i + 1]);
+          add(1, r[i + stride]);
         }
-      for (; i < count; ++i) add(0, r[i]);
+      for (; i < count; i += stride, ++binned) add(0, r[i]);
       if (sets == 2)
         for (int a = 0; a < 3; ++a)
           for (int b = 0; b < nb; ++b) {
@@ -343,31 +448,50 @@ struct Builder {
             bin[0][a][b].hi = vmax(bin[0][a][b].hi, bin[1][a][b].hi);
             cnt[0][a][b] += cnt[1][a][b];
           }
-      for (int a = 0; a < 3; ++a) {
-        if (!(map.scale[a] > 0.f)) continue;
-        // Sweep from the right, then from the left.
-        float right_cost[kMaxBins];
-        VBox acc;
-        uint32_t n = 0;
+      // The SAH sweeps of the three axes at once, lane a = axis a (Wald 2007, Section 3: the
+      // cost at each bin boundary from prefix and suffix boxes). Same arithmetic, in the same
+      // order, as one axis at a time, so the same split is chosen: the first boundary of least
+      // cost per axis, the lowest axis among equals. It was a third of a small node's time.
+      const Bin* b0 = bin[0][0];
+      const Bin* b1 = bin[0][1];
+      const Bin* b2 = bin[0][2];
+      auto counts = [&](int b) { return i4{int(cnt[0][0][b]), int(cnt[0][1][b]), int(cnt[0][2][b]), 0}; };
+      const i4 bias = i4{1, 1, 1, 1} * int((1u << block_shift) - 1);
+      auto cost_units = [&](i4 n) { return __builtin_convertvector((n + bias) >> int(block_shift), v4); };  // blocks
+      v4 right_cost[kMaxBins];
+      {
+        VBox acc[3];
+        i4 n = {0, 0, 0, 0};
         for (int b = nb - 1; b > 0; --b) {
-          acc.grow(bin[0][a][b].lo, bin[0][a][b].hi);
-          n += cnt[0][a][b];
-          right_cost[b] = acc.half_area() * float(n);
-        }
-        acc = VBox();
-        n = 0;
-        for (int b = 0; b < nb - 1; ++b) {
-          acc.grow(bin[0][a][b].lo, bin[0][a][b].hi);
-          n += cnt[0][a][b];
-          if (n == 0 || n == count) continue;
-          float c = acc.half_area() * float(n) + right_cost[b + 1];
-          if (c < best_cost) {
-            best_cost = c;
-            best_axis = a;
-            best_split = b + 1;
-          }
+          acc[0].grow(b0[b].lo, b0[b].hi);
+          acc[1].grow(b1[b].lo, b1[b].hi);
+          acc[2].grow(b2[b].lo, b2[b].hi);
+          n += counts(b);
+          right_cost[b] = half_areas3(acc) * cost_units(n);
         }
       }
+      const i4 axis_ok = i4{map.scale[0] > 0.f ? -1 : 0, map.scale[1] > 0.f ? -1 : 0, map.scale[2] > 0.f ? -1 : 0, 0};
+      const i4 all = {int(binned), int(binned), int(binned), int(binned)};
+      v4 best = kPosInf;
+      i4 best_b = {0, 0, 0, 0};
+      VBox acc[3];
+      i4 n = {0, 0, 0, 0};
+      for (int b = 0; b < nb - 1; ++b) {
+        acc[0].grow(b0[b].lo, b0[b].hi);
+        acc[1].grow(b1[b].lo, b1[b].hi);
+        acc[2].grow(b2[b].lo, b2[b].hi);
+        n += counts(b);
+        const v4 c = half_areas3(acc) * cost_units(n) + right_cost[b + 1];
+        const i4 better = axis_ok & (n != 0) & (n != all) & (c < best);
+        best = better ? c : best;
+        best_b = better ? i4{b + 1, b + 1, b + 1, b + 1} : best_b;
+      }
+      for (int a = 0; a < 3; ++a)
+        if (best[a] < best_cost) {
+          best_cost = best[a];
+          best_axis = a;
+          best_split = best_b[a];
+        }
     }
     const float area = box.half_area();
     const float split_cost = area > 0.f ? 1.f + best_cost / area : best_cost;  // C_trav + SAH
@@ -415,7 +539,7 @@ struct Builder {
     node.kid[1] = kr;
     const Task left{kl, start, nl, depth + 1, lb, lc}, right{kr, mid, nr, depth + 1, rb, rc};
     bool final_cost;
-    if (threads > 1 && nr >= kParallelMin && spawn_budget.fetch_sub(1, std::memory_order_relaxed) > 0) {
+    if (threads > 1 && nr >= parallel_min && spawn_budget.fetch_sub(1, std::memory_order_relaxed) > 0) {
       spawn(right);
       build(left, sl);
       final_cost = false;
@@ -471,9 +595,8 @@ void bvh_tri4_set(BvhTri4& b, int j, const BvhTri& t) {
 
 namespace {
 
-// The device triangles in reference order (the leaf order of both layouts), filled by `threads`
-// threads over contiguous blocks. For Wide8 they are regrouped into blocks afterwards
-// (make_leaf_blocks).
+// BVH2: the device triangles in reference order (the leaf order), filled by `threads` threads
+// over contiguous blocks.
 void emit_triangles(const std::vector<Ref>& refs, const std::vector<glm::vec3>& pos,
                     const std::vector<glm::uvec3>& tri, int threads, std::vector<BvhTri>& tris) {
   tris.resize(refs.size());
@@ -491,72 +614,71 @@ void emit_triangles(const std::vector<Ref>& refs, const std::vector<glm::vec3>& 
   pool.join();
 }
 
-// Wide8: the leaf lanes' triangles (reference order, in out.tris) placed into the SoA blocks of
-// four (kernels/geom/bvh_wide.h), in node order, so that the leaves of a node are adjacent. A
-// leaf starts at the next free slot unless it would then touch more blocks than ceil(count / 4)
-// (a leaf of 2 at lane 3 would span two), in which case it starts at the next block: every leaf
+// Wide8: the leaf lanes' triangles written straight into the SoA blocks of four
+// (kernels/geom/bvh_wide.h), in node order, so that the leaves of a node are adjacent. A leaf
+// starts at the next free slot unless it would then touch more blocks than ceil(count / 4) (a
+// leaf of 2 at lane 3 would span two), in which case it starts at the next block: every leaf
 // costs the fewest block tests, and padding appears only where it saves one. Padding lanes copy
-// a leaf triangle of their block (so the four-wide test never computes on garbage; they are
-// outside every leaf's slot range and masked). Lanes are re-pointed at their first slot. The
-// placement is one sequential pass (arithmetic only), the copy runs on `threads` threads over
-// node ranges, so the result does not depend on the thread count.
+// the triangle of the slot before them, in the same block (so the four-wide test never
+// computes on garbage; they are outside every leaf's slot range and masked). Lanes come in
+// pointing at reference ranges (leaves are contiguous in reference order) and are re-pointed at
+// their first slot. The placement is one sequential pass over the nodes (arithmetic only); the
+// triangles and the padding are made on `threads` threads over node ranges, so the result does
+// not depend on the thread count.
 uint32_t leaf_slot(uint32_t p, uint32_t count) {
   return (p % 4 + count + 3) / 4 > (count + 3) / 4 ? (p + 3) & ~3u : p;
 }
 
-void make_leaf_blocks(BvhData& out, int threads) {
+void make_leaf_blocks(BvhData& out, const std::vector<Ref>& refs, const std::vector<glm::vec3>& pos,
+                      const std::vector<glm::uvec3>& tri, int threads) {
   auto leaf = [](uint32_t lane) { return lane != BVH_INVALID && bvh8_lane_count(lane) > 0; };
   const size_t nn = out.nodes8.size();
-  std::vector<uint32_t> node_slot(nn + 1, 0);
-  uint32_t p = 0;
+  // Per node: its first slot, and the reference of the slot before it (the triangle that pads
+  // a gap at the node's start).
+  std::vector<uint32_t> node_slot(nn + 1, 0), node_prev(nn + 1, 0);
+  uint32_t p = 0, last = 0;
   for (size_t i = 0; i < nn; ++i) {
     node_slot[i] = p;
-    for (uint32_t lane : out.nodes8[i].lane)
-      if (leaf(lane)) p = leaf_slot(p, bvh8_lane_count(lane)) + bvh8_lane_count(lane);
+    node_prev[i] = last;
+    for (uint32_t lane : out.nodes8[i].lane) {
+      if (!leaf(lane)) continue;
+      const uint32_t count = bvh8_lane_count(lane);
+      last = bvh8_lane_index(lane) + count - 1;
+      p = leaf_slot(p, count) + count;
+    }
   }
   node_slot[nn] = p;
   if (size_t(p) > size_t(BVH8_MAX_INDEX))
     throw InputError("build_bvh: too many triangle slots for Wide8 (" + std::to_string(p) + ")");
   out.tris4.resize((size_t(p) + 3) / 4);
-  std::vector<uint8_t> used(4 * out.tris4.size(), 0);  // per slot: 1 = a leaf's triangle
+  auto put = [&](uint32_t slot, uint32_t ref) {
+    const uint32_t id = refs[ref].id();
+    bvh_tri4_set(out.tris4[slot / 4], int(slot % 4), make_bvh_tri(pos, tri[id], id));
+  };
   // Two threads may write different lanes of the block shared at their range boundary: distinct
-  // float / uint members (the host float4 is a struct of scalars, compat/cpp.h), and distinct
-  // bytes of `used`, so no data race.
+  // float / uint members (the host float4 is a struct of scalars, compat/cpp.h), so no data race.
   auto fill = [&](size_t begin, size_t end) {
     for (size_t i = begin; i < end; ++i) {
-      uint32_t q = node_slot[i];
+      uint32_t q = node_slot[i], prev = node_prev[i];
       for (uint32_t& lane : out.nodes8[i].lane) {
         if (!leaf(lane)) continue;
         const uint32_t count = bvh8_lane_count(lane), start = bvh8_lane_index(lane);
         const uint32_t s = leaf_slot(q, count);
-        for (uint32_t t = 0; t < count; ++t) {
-          bvh_tri4_set(out.tris4[(s + t) / 4], int((s + t) % 4), out.tris[start + t]);
-          used[s + t] = 1;
-        }
+        for (; q < s; ++q) put(q, prev);  // padding
+        for (uint32_t t = 0; t < count; ++t) put(s + t, start + t);
         lane = bvh8_lane(s, count);
         q = s + count;
+        prev = start + count - 1;
       }
+      if (i + 1 == nn)
+        for (; q % 4 != 0; ++q) put(q, prev);  // the last block's padding
     }
   };
-  const int nt = out.tris.size() >= kParallelMin ? std::max(1, threads) : 1;
-  {
-    ThreadGroup pool;
-    for (int k = 1; k < nt; ++k) pool.run([&fill, nn, k, nt] { fill(nn * k / nt, nn * (k + 1) / nt); });
-    fill(0, nn / nt);
-    pool.join();
-  }
-  for (size_t b = 0; b < out.tris4.size(); ++b) {  // padding: a copy of the block's first leaf lane
-    int src = 0;
-    while (src < 4 && !used[4 * b + size_t(src)]) ++src;
-    if (src == 4) continue;  // cannot happen: a block exists because a leaf uses it
-    BvhTri t;
-    for (int c = 0; c < 9; ++c) t.p[c] = f4_lane(out.tris4[b].p[c], src);
-    t.id = u4_lane(out.tris4[b].id, src);
-    for (int j = 0; j < 4; ++j)
-      if (!used[4 * b + size_t(j)]) bvh_tri4_set(out.tris4[b], j, t);
-  }
-  out.tris.clear();
-  out.tris.shrink_to_fit();
+  const int nt = refs.size() >= kParallelMin ? std::max(1, threads) : 1;
+  ThreadGroup pool;
+  for (int k = 1; k < nt; ++k) pool.run([&fill, nn, k, nt] { fill(nn * k / nt, nn * (k + 1) / nt); });
+  fill(0, nn / nt);
+  pool.join();
 }
 
 struct Flattener {
@@ -569,10 +691,9 @@ struct Flattener {
   uint32_t merge_leaf = 0;  // Wide8: inner subtrees of at most this many triangles ...
   float merge_ratio = 0;    // ... and a leaf cost of at most merge_ratio x their SAH cost become leaves
 
-  // Emits the triangles of a leaf; returns its first index in out.tris (Wide8: re-pointed at its
-  // block slots by make_leaf_blocks).
-  // A leaf over refs[n.start, n.start + n.size): the triangles are stored in reference order
-  // (emit_triangles), so a leaf's first triangle is its first reference.
+  // Counts a leaf over refs[n.start, n.start + n.size) and returns its first reference, which
+  // is its first index in out.tris (BVH2: the triangles are stored in reference order by
+  // emit_triangles; Wide8: re-pointed at its block slots by make_leaf_blocks).
   uint32_t emit_leaf(const BNode& n) {
     out.leaves++;
     out.sah_cost += double(n.size) * double(n.area) * inv_root_area;
@@ -729,7 +850,8 @@ struct Flattener {
 
 BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm::uvec3>& triangles,
                   const BvhBuildOptions& opts) {
-  auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = std::chrono::steady_clock::now();
+  auto since_start = [t0] { return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count(); };
   if (opts.layout != BvhLayout::Bvh2 && opts.layout != BvhLayout::Wide8)
     throw std::invalid_argument("build_bvh: unknown BvhLayout");
   if (opts.max_leaf < 1 || opts.max_leaf > int(BVH8_MAX_LEAF))
@@ -738,6 +860,10 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
     throw std::invalid_argument("build_bvh: merge_leaf must be in 0..15");
   if (!(opts.merge_ratio >= 0.0)) throw std::invalid_argument("build_bvh: merge_ratio must be >= 0");
   if (opts.bins < 4 || opts.bins > 64) throw std::invalid_argument("build_bvh: bins must be in 4..64");
+  if (opts.bin_sample < 0 || opts.bin_sample > (1 << 24)) throw std::invalid_argument("build_bvh: bin_sample must be in 0..2^24");
+  if (opts.sah_block != 0 && opts.sah_block != 1 && opts.sah_block != 2 && opts.sah_block != 4 && opts.sah_block != 8)
+    throw std::invalid_argument("build_bvh: sah_block must be 0, 1, 2, 4 or 8");
+  const int sah_block = opts.sah_block != 0 ? opts.sah_block : (opts.layout == BvhLayout::Wide8 ? 4 : 1);
   // Wide8 lanes hold 28-bit indices; the binary node pool (about 2N nodes) uses 32-bit ones.
   if (triangles.size() > size_t(opts.layout == BvhLayout::Wide8 ? BVH8_MAX_INDEX : (1u << 30)))
     throw InputError("build_bvh: too many triangles (" + std::to_string(triangles.size()) + ")");
@@ -773,6 +899,7 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
 
   BvhData out;
   out.layout = opts.layout;
+  out.sah_block = uint32_t(sah_block);
   out.triangles = uint32_t(triangles.size());
   Box empty_box;  // (+inf, -inf): rejected by every slab test
 
@@ -788,21 +915,31 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
     }
     out.depth = 1;
   } else {
-    int threads = opts.threads > 0 ? opts.threads : int(std::max(1u, std::thread::hardware_concurrency()));
-    if (refs.size() < kParallelMeshMin) threads = 1;  // starting threads costs more than they save
-    Builder b(refs, opts.max_leaf, opts.bins, threads);
+    const int max_threads = opts.threads > 0 ? opts.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+    // Small meshes use one thread where the pool's jobs cost more than they save (Spot, 5.9k
+    // triangles: 1.17 -> 0.84 ms with the tree on two threads; flattening did not gain).
+    const int tree_threads = refs.size() >= kParallelTreeMin ? max_threads : 1;
+    const int threads = refs.size() >= kParallelMeshMin ? max_threads : 1;
+    Builder b(refs, opts.max_leaf, uint32_t(sah_block == 1 ? 0 : sah_block == 2 ? 1 : sah_block == 4 ? 2 : 3), opts.bins,
+              tree_threads);
+    b.bin_sample = uint32_t(opts.bin_sample);
+    out.phases.refs_ms = since_start();
     const BNode* root = &b.pool[b.run(root_box, root_cbox)];
+    out.phases.tree_ms = since_start() - out.phases.refs_ms;
     float ra = root->area;
     double inv = ra > 0.f ? 1.0 / double(ra) : 0.0;
+    out.binary_sah = double(root->sah) + (root->count > 0 ? 1.0 : 0.0);  // a root leaf's node, as sah_cost counts it
     out.bounds_min = root->box().lo;
     out.bounds_max = root->box().hi;
-    // The triangles are written by another thread while the nodes are flattened (both only
-    // read the references and the pool).
+    // BVH2: the triangles are written by another thread while the nodes are flattened (both
+    // only read the references and the pool). Wide8 writes them into its blocks afterwards.
     ThreadGroup emitter;
-    if (threads > 1 && refs.size() >= kParallelMin)
-      emitter.run([&] { emit_triangles(refs, positions, triangles, threads - 1, out.tris); });
-    else
-      emit_triangles(refs, positions, triangles, 1, out.tris);
+    if (opts.layout == BvhLayout::Bvh2) {
+      if (threads > 1 && refs.size() >= kParallelMin)
+        emitter.run([&] { emit_triangles(refs, positions, triangles, threads - 1, out.tris); });
+      else
+        emit_triangles(refs, positions, triangles, 1, out.tris);
+    }
     Flattener f{refs, b.pool.get(), positions, triangles, out, inv, uint32_t(opts.layout == BvhLayout::Wide8 ? opts.merge_leaf : 0),
                  float(opts.merge_ratio)};
     if (opts.layout == BvhLayout::Wide8) {
@@ -831,12 +968,15 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
         f.flatten(*root, 0, 1);
       }
     }
+    const double flattened = since_start();
+    out.phases.flatten_ms = flattened - out.phases.refs_ms - out.phases.tree_ms;
     emitter.join();
-    if (opts.layout == BvhLayout::Wide8) make_leaf_blocks(out, threads);
+    if (opts.layout == BvhLayout::Wide8) make_leaf_blocks(out, refs, positions, triangles, threads);
+    out.phases.triangles_ms = since_start() - flattened;
   }
   out.nodes.shrink_to_fit();
   out.nodes8.shrink_to_fit();
-  out.build_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  out.build_ms = since_start();
   return out;
 }
 

@@ -6,6 +6,10 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
+#include <new>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "geom/bvh.h"
@@ -20,7 +24,7 @@ enum class BvhLayout { Bvh2 = 0, Wide8 = 1 };
 
 struct BvhBuildOptions {
   BvhLayout layout = BvhLayout::Bvh2;
-  int max_leaf = 4;   // largest leaf (1..15); smaller leaves may still win by SAH
+  int max_leaf = 4;   // largest leaf of the binary tree (1..15); smaller leaves may still win by SAH
   int bins = 16;      // SAH bins per axis (4..64)
   // Wide8 only: a binary subtree of at most merge_leaf triangles that the collapse does not open
   // becomes one leaf lane (0..15; 0 = leaves only where the binary build made them).
@@ -28,20 +32,63 @@ struct BvhBuildOptions {
   // ... provided its leaf cost (triangle count) is at most merge_ratio x the subtree's SAH cost
   // (C_trav = C_isect = 1): large non-overlapping triangles stay split.
   double merge_ratio = 2.0;
+  // The SAH's intersection cost is paid per block of sah_block triangles (0, 1, 2, 4 or 8;
+  // 0 = the layout's: Wide8 4, its leaf blocks tested four at a time, as Embree's sahBlockSize;
+  // BVH2 1). With blocks of 4 and max_leaf 4 every binary node of at most 4 triangles is a leaf.
+  int sah_block = 0;
+  // Nodes of at least 16 x bin_sample triangles choose their split from every
+  // (count / bin_sample)-th triangle (0 = bin all): about 10% of the build time of a 1M-triangle
+  // mesh for +0.5% SAH (docs/PERFORMANCE.md). Smaller nodes always bin all.
+  int bin_sample = 4096;
   int threads = 0;    // 0 = std::thread::hardware_concurrency(); meshes under 32k triangles use 1
 };
+
+// std::allocator, except that resize() default-initialises: elements of a trivial type are left
+// unwritten instead of zeroed. The builder writes every leaf block on several threads, which
+// then also take the page faults; zeroing the 48 MB of a 1M-triangle mesh first took 18-20 ms
+// on one thread.
+template <class T>
+struct UninitAllocator : std::allocator<T> {
+  template <class U>
+  struct rebind {
+    using other = UninitAllocator<U>;
+  };
+  UninitAllocator() = default;
+  template <class U>
+  UninitAllocator(const UninitAllocator<U>&) noexcept {}
+  template <class U>
+  void construct(U* p) noexcept(std::is_nothrow_default_constructible<U>::value) {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <class U, class... A>
+  void construct(U* p, A&&... a) {
+    ::new (static_cast<void*>(p)) U(std::forward<A>(a)...);
+  }
+};
+using BvhBlocks = std::vector<BvhTri4, UninitAllocator<BvhTri4>>;
 
 struct BvhData {
   BvhLayout layout = BvhLayout::Bvh2;
   std::vector<BvhNode2> nodes;   // Bvh2: nodes[0] is the root; never empty for Bvh2
   std::vector<BvhNode8> nodes8;  // Wide8: nodes8[0] is the root; never empty for Wide8
   std::vector<BvhTri> tris;     // Bvh2: leaf order, id = original triangle id (empty for Wide8)
-  std::vector<BvhTri4> tris4;   // Wide8: leaf blocks of four (empty for Bvh2)
+  BvhBlocks tris4;              // Wide8: leaf blocks of four (empty for Bvh2)
   double build_ms = 0;          // wall time of build_bvh
+  // Its phases (wall ms): references and root boxes, the binary SAH tree, flattening into the
+  // device nodes (BVH2: overlapped with writing the triangles), the triangles after the nodes
+  // (Wide8: the leaf blocks; BVH2: waiting for the triangle writer).
+  struct Phases {
+    double refs_ms = 0, tree_ms = 0, flatten_ms = 0, triangles_ms = 0;
+  } phases;
   // SAH cost with C_trav = 1, C_isect = 1, normalised by the root box area:
   //   sum_inner A(n)/A(root) + sum_leaves count(l) A(l)/A(root)   (MacDonald & Booth 1990)
   // where "inner" are the device nodes (BvhNode2 or BvhNode8: one traversal step each).
   double sah_cost = 0;
+  // SAH cost of the binary tree the layout was made from, in the build's own units (C_trav = 1,
+  // C_isect = 1 per block of sah_block triangles, normalised by the root box area). BVH2 with
+  // sah_block 1: the same tree as sah_cost measures.
+  double binary_sah = 0;
+  uint32_t sah_block = 1;
   uint32_t depth = 0;       // longest root-to-leaf path in nodes (root leaf level = 1)
   uint32_t leaves = 0;
   uint32_t triangles = 0;   // input triangle count

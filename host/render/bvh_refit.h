@@ -117,7 +117,7 @@ inline double bvh2_refit(std::vector<BvhNode2>& nodes, std::vector<BvhTri>& tris
 // emitted after their parent). Every lane of every block is rewritten from its id, the last
 // block's repeated lanes included. SAH as the builder's Wide8 cost: sum over wide nodes
 // A(n)/A(root) + sum over leaves count A(l)/A(root).
-inline double bvh8_refit(std::vector<BvhNode8>& nodes, std::vector<BvhTri4>& tris4,
+inline double bvh8_refit(std::vector<BvhNode8>& nodes, BvhBlocks& tris4,
                          const std::vector<glm::vec3>& positions,
                          const std::vector<glm::uvec3>& triangles) {
   using namespace bvh_refit_detail;

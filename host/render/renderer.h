@@ -203,7 +203,7 @@ class Renderer {
   std::vector<BvhNode2> dyn_nodes_;
   std::vector<BvhNode8> dyn_nodes8_;  // when the variant uses the wide layout
   std::vector<BvhTri> dyn_tris_;     // BVH2 leaf triangles
-  std::vector<BvhTri4> dyn_tris4_;   // Wide8 leaf blocks
+  BvhBlocks dyn_tris4_;              // Wide8 leaf blocks
   std::vector<DevEmitterTri> dyn_emitters_;  // host copy of the area-light triangles
   std::vector<int> dyn_material_light_;      // light index of each emissive material, else -1
   BvhUpdateReport dyn_report_;

@@ -6,9 +6,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <random>
 #include <set>
+#include <thread>
 
 #include "bvh/bvh.h"
 #include "bvh/bvh_stats.h"
@@ -280,7 +282,7 @@ TEST_P(BvhP, StructureSoupSphereGrid) {
       BvhData b = build_bvh(m.pos, m.tri, o);
       check_any(m, b, max_leaf);
       EXPECT_GT(b.sah_cost, 1.0);
-      EXPECT_GT(b.bytes_per_triangle(), 48.0);
+      EXPECT_GT(b.bytes_per_triangle(), 40.0);  // more than the triangles alone (40 B each, in both layouts)
     }
   }
 }
@@ -291,6 +293,24 @@ TEST_P(BvhP, ParallelLargeSoup) {
   BvhData b2 = build_thread_independent(m, opt());
   std::vector<Ray> rays = random_rays(m, 100, rng);
   expect_matches_brute(m, b2, rays);
+}
+
+// Builds of several threads at once share the builder's worker pool: every build still runs its
+// jobs (a job never waits behind another build's) and equals the same build made alone, for a
+// mesh whose tree (>= 4096 triangles) and one whose flattening and triangles (>= 32768) use
+// two threads (and equals the one-thread build).
+TEST_P(BvhP, ConcurrentBuildsShareTheWorkerPool) {
+  std::mt19937 rng(22);
+  for (const Mesh& m : {make_soup(6000, rng, 1.f, 0.02f), make_soup(40000, rng, 1.f, 0.01f)}) {
+    BvhBuildOptions o = opt();
+    const BvhData alone = build_thread_independent(m, o);  // also against one thread
+    o.threads = 2;
+    std::vector<BvhData> out(4);
+    std::vector<std::thread> callers;
+    for (BvhData& d : out) callers.emplace_back([&m, &o, &d] { d = build_bvh(m.pos, m.tri, o); });
+    for (std::thread& t : callers) t.join();
+    for (const BvhData& d : out) expect_identical(alone, d);
+  }
 }
 
 // A cluster with far outliers: each SAH level peels one outlier off and leaves the cluster
@@ -679,16 +699,19 @@ namespace {
 
 // Independent SAH oracle: a top-down builder that evaluates EVERY object split (centroids
 // sorted along each axis, full sweep) instead of bins, in double, with the same cost model
-// (C_trav = C_isect = 1, normalised by the root area) and the same leaf rule (at most max_leaf
-// triangles, and only where the leaf is not dearer than the best split). A binned builder can
-// only be worse than this by its binning error (Wald 2007 reports a few percent).
+// (C_trav = 1, C_isect = 1 per block of `block` triangles, normalised by the root area) and the
+// same leaf rule (at most max_leaf triangles, and only where the leaf is not dearer than the best
+// split). A binned builder can only be worse than this by its binning error (Wald 2007 reports a
+// few percent).
 struct SweepSah {
   struct Item {
     glm::dvec3 lo, hi, c;
   };
   std::vector<Item> items;
   int max_leaf;
+  int block = 1;
   double root_area = 0;
+  double blocks(size_t n) const { return double((n + size_t(block) - 1) / size_t(block)); }
   static double area(const glm::dvec3& lo, const glm::dvec3& hi) {
     glm::dvec3 e = glm::max(hi - lo, glm::dvec3(0));
     return 2.0 * (e.x * e.y + e.y * e.z + e.z * e.x);
@@ -697,7 +720,7 @@ struct SweepSah {
   double build(size_t b, size_t e) {
     glm::dvec3 lo(INFINITY), hi(-INFINITY);
     for (size_t i = b; i < e; ++i) { lo = glm::min(lo, items[i].lo); hi = glm::max(hi, items[i].hi); }
-    const double a = area(lo, hi), n = double(e - b);
+    const double a = area(lo, hi), n = blocks(e - b);
     if (e - b == 1) return n * a;
     double best = INFINITY;
     int best_axis = -1;
@@ -709,12 +732,12 @@ struct SweepSah {
       glm::dvec3 rl(INFINITY), rh(-INFINITY);
       for (size_t i = e; i-- > b + 1;) {
         rl = glm::min(rl, items[i].lo); rh = glm::max(rh, items[i].hi);
-        right[i - b] = area(rl, rh) * double(e - i);
+        right[i - b] = area(rl, rh) * blocks(e - i);
       }
       glm::dvec3 ll(INFINITY), lh(-INFINITY);
       for (size_t i = b; i + 1 < e; ++i) {
         ll = glm::min(ll, items[i].lo); lh = glm::max(lh, items[i].hi);
-        double c = area(ll, lh) * double(i + 1 - b) + right[i + 1 - b];
+        double c = area(ll, lh) * blocks(i + 1 - b) + right[i + 1 - b];
         if (c < best) { best = c; best_axis = axis; best_mid = i + 1; }
       }
     }
@@ -723,9 +746,10 @@ struct SweepSah {
               [best_axis](const Item& x, const Item& y) { return x.c[best_axis] < y.c[best_axis]; });
     return a + build(b, best_mid) + build(best_mid, e);
   }
-  static double cost(const Mesh& m, int max_leaf) {
+  static double cost(const Mesh& m, int max_leaf, int block = 1) {
     SweepSah s;
     s.max_leaf = max_leaf;
+    s.block = block;
     glm::dvec3 lo(INFINITY), hi(-INFINITY);
     for (const glm::uvec3& t : m.tri) {
       Item it;
@@ -756,7 +780,69 @@ TEST(BvhSah, BinnedWithinFivePercentOfFullSweep) {
     const double oracle = SweepSah::cost(m, o.max_leaf);
     EXPECT_LE(b.sah_cost, 1.05 * oracle) << m.tri.size() << " triangles";
     EXPECT_GE(b.sah_cost, 0.95 * oracle);  // a greedy binned tree is not much better either
+    EXPECT_EQ(b.sah_block, 1u);
+    EXPECT_NEAR(b.binary_sah, b.sah_cost, 1e-4 * b.sah_cost);  // the same tree, float vs double sums
+
+    // Wide8 (blocks of four, Embree's sahBlockSize): its binary tree against the same oracle
+    // with C_isect per block, with every reference binned and with sampled binning in the
+    // nodes of >= 16 x bin_sample references (here all above 512 references).
+    for (const int sample : {0, 32}) {
+      BvhBuildOptions w;
+      w.layout = spmmrt::BvhLayout::Wide8;
+      w.bin_sample = sample;
+      BvhData b8 = build_bvh(m.pos, m.tri, w);
+      EXPECT_EQ(b8.sah_block, 4u);
+      const double oracle8 = SweepSah::cost(m, w.max_leaf, 4);
+      std::printf("%zu triangles, bin_sample %d: binary SAH %.4f, full sweep %.4f (blocks of 4)\n", m.tri.size(),
+                  sample, b8.binary_sah, oracle8);
+      EXPECT_LE(b8.binary_sah, 1.05 * oracle8) << m.tri.size() << " triangles, bin_sample " << sample;
+      EXPECT_GE(b8.binary_sah, 0.95 * oracle8);
+    }
   }
+}
+
+// The SAH of blocks (sah_block): four small triangles at the corners of a large cube. Tested one
+// at a time (blocks of 1) the split into single-triangle leaves is far cheaper than one leaf
+// (1 + 4 x tiny against 4); tested as one block of four, the leaf costs 1 and no split can cost
+// less than C_trav = 1 plus one block, so all four share one leaf. Two such groups far apart
+// (max_leaf 8): still one leaf per group, not one of eight (2 blocks against 1 + 2 x tiny).
+TEST(BvhSah, BlocksOfFourShareALeaf) {
+  auto corner_tris = [](const std::vector<glm::vec3>& corners, Mesh& m) {
+    for (const glm::vec3& c : corners) {
+      const uint32_t v = uint32_t(m.pos.size());
+      m.pos.push_back(c);
+      m.pos.push_back(c + glm::vec3(0.01f, 0.f, 0.f));
+      m.pos.push_back(c + glm::vec3(0.f, 0.01f, 0.f));
+      m.tri.push_back({v, v + 1, v + 2});
+    }
+  };
+  Mesh four;
+  corner_tris({{0, 0, 0}, {10, 0, 0}, {0, 10, 0}, {0, 0, 10}}, four);
+  Mesh eight;
+  corner_tris({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {50, 50, 50}, {51, 50, 50}, {50, 51, 50}, {50, 50, 51}}, eight);
+  for (const auto layout : {spmmrt::BvhLayout::Bvh2, spmmrt::BvhLayout::Wide8}) {
+    BvhBuildOptions o;
+    o.layout = layout;
+    o.merge_leaf = 0;  // Wide8: leaves only where the binary build made them
+    o.sah_block = 1;
+    EXPECT_EQ(build_bvh(four.pos, four.tri, o).leaves, 4u);
+    o.sah_block = 4;
+    BvhData b = build_bvh(four.pos, four.tri, o);
+    EXPECT_EQ(b.leaves, 1u);
+    EXPECT_EQ(b.sah_block, 4u);
+    EXPECT_NEAR(b.binary_sah, 2.0, 1e-6);  // the root leaf's node and its one block
+    check_any(four, b, 4);
+    o.max_leaf = 8;
+    BvhData e = build_bvh(eight.pos, eight.tri, o);
+    EXPECT_EQ(e.leaves, 2u);
+    check_any(eight, e, 8);
+  }
+  BvhBuildOptions bad;
+  bad.sah_block = 3;
+  EXPECT_THROW(build_bvh(four.pos, four.tri, bad), std::invalid_argument);
+  bad.sah_block = 0;
+  bad.bin_sample = -1;
+  EXPECT_THROW(build_bvh(four.pos, four.tri, bad), std::invalid_argument);
 }
 
 // Wide8 leaf merging (merge_leaf / merge_ratio): small subtrees become one leaf lane. Every
@@ -766,25 +852,36 @@ TEST(BvhWide8, MergedLeavesCutMemoryAndStayExact) {
   std::mt19937 rng(12);
   Mesh m = make_uv_sphere(64, 32);
   append(m, make_soup(2000, rng, 1.f, 0.05f));
+  const std::vector<Ray> rays = random_rays(m, 2000, rng);
   BvhBuildOptions o;
   o.layout = spmmrt::BvhLayout::Wide8;
-  o.merge_leaf = 0;
-  BvhData plain = build_bvh(m.pos, m.tri, o);
-  o.merge_leaf = 8;
-  o.merge_ratio = 1e9;  // merge every subtree of <= 8 triangles
-  BvhData merged = build_bvh(m.pos, m.tri, o);
-  check_any(m, merged, 8);
-  EXPECT_LT(merged.nodes8.size(), plain.nodes8.size() * 3 / 4);
-  EXPECT_LT(merged.bytes_per_triangle(), plain.bytes_per_triangle() - 10.0);
-  uint32_t widest = 0;
-  for (const BvhNode8& n : merged.nodes8)
-    for (int k = 0; k < 8; ++k)
-      if (n.lane[k] != BVH_INVALID) widest = std::max(widest, bvh8_lane_count(n.lane[k]));
-  EXPECT_GT(widest, 4u);  // some leaves were merged beyond max_leaf
-  EXPECT_LE(widest, 8u);
-  int hits = 0;
-  expect_matches_brute(m, merged, random_rays(m, 2000, rng), &hits);
-  EXPECT_GT(hits, 800);
+  // sah_block 1: a binary tree down to single triangles, which merging shrinks most; 4 (the
+  // default): its leaves already hold up to max_leaf = 4 triangles, merging joins them further.
+  for (const int block : {1, 4}) {
+    SCOPED_TRACE("sah_block " + std::to_string(block));
+    o.sah_block = block;
+    o.merge_leaf = 0;
+    o.merge_ratio = BvhBuildOptions{}.merge_ratio;
+    BvhData plain = build_bvh(m.pos, m.tri, o);
+    o.merge_leaf = 8;
+    o.merge_ratio = 1e9;  // merge every subtree of <= 8 triangles
+    BvhData merged = build_bvh(m.pos, m.tri, o);
+    check_any(m, merged, 8);
+    std::printf("sah_block %d: %zu -> %zu nodes, %.1f -> %.1f B/triangle\n", block, plain.nodes8.size(),
+                merged.nodes8.size(), plain.bytes_per_triangle(), merged.bytes_per_triangle());
+    EXPECT_LT(merged.nodes8.size(), plain.nodes8.size() * (block == 1 ? 3 : 4) / (block == 1 ? 4 : 5));
+    EXPECT_LT(merged.bytes_per_triangle(), plain.bytes_per_triangle() - (block == 1 ? 10.0 : 2.0));
+    uint32_t widest = 0;
+    for (const BvhNode8& n : merged.nodes8)
+      for (int k = 0; k < 8; ++k)
+        if (n.lane[k] != BVH_INVALID) widest = std::max(widest, bvh8_lane_count(n.lane[k]));
+    EXPECT_GT(widest, 4u);  // some leaves were merged beyond max_leaf
+    EXPECT_LE(widest, 8u);
+    int hits = 0;
+    expect_matches_brute(m, merged, rays, &hits);
+    EXPECT_GT(hits, 800);
+  }
+  o.sah_block = 0;
 
   // A coarse grid of large quads: no subtree of it is worth merging at ratio 1 (a leaf of k
   // triangles costs k, the split subtree about 1 + k/2 per level), so no lane exceeds max_leaf.

@@ -108,7 +108,7 @@ int expect_brute_hits(const Soup& s, std::mt19937& g, Trace trace) {
 }
 
 // Wide8: every used lane's box contains its triangles (leaf) or every used lane of its node.
-void expect_contained8(const std::vector<BvhNode8>& nodes, const std::vector<BvhTri4>& tris4) {
+void expect_contained8(const std::vector<BvhNode8>& nodes, const BvhBlocks& tris4) {
   for (const BvhNode8& n : nodes)
     for (int k = 0; k < 8; ++k) {
       if (n.lane[k] == BVH_INVALID) continue;
@@ -181,7 +181,7 @@ TEST(BvhRefit, Wide8MergedLeavesMovedGeometryTraversesLikeBruteForce) {
   ASSERT_GT(widest, uint32_t(o.max_leaf));  // merged leaves are present
   // Unmoved: the builder's boxes and SAH.
   std::vector<BvhNode8> nodes = b.nodes8;
-  std::vector<BvhTri4> tris4 = b.tris4;
+  BvhBlocks tris4 = b.tris4;
   EXPECT_NEAR(bvh8_refit(nodes, tris4, s.pos, s.tri), b.sah_cost, 1e-4 * b.sah_cost);
   EXPECT_EQ(std::memcmp(nodes.data(), b.nodes8.data(), nodes.size() * sizeof(BvhNode8)), 0);
   EXPECT_EQ(std::memcmp(tris4.data(), b.tris4.data(), tris4.size() * sizeof(BvhTri4)), 0);
