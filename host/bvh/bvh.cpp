@@ -118,6 +118,11 @@ constexpr size_t kParallelMinSmall = 256;   // ... or N / 8 in smaller meshes, b
 constexpr size_t kParallelTreeMin = 4096;   // smaller meshes: the binary tree on one thread
 constexpr size_t kParallelMeshMin = 32768;  // smaller meshes: flattening and the triangles on one thread
 constexpr int kMaxBins = 64;
+// Wide8 meshes of fewer triangles keep sah_block 1 by default: their tree is a node or two with
+// lanes to spare, which separate large triangles better than shared blocks do (the built-in
+// 32-triangle Cornell box rendered 13-29% slower with blocks of four; the 4,410-triangle shared
+// one did not).
+constexpr size_t kBlockSahMin = 1024;
 constexpr float kMaxCoordinate = 1e37f;  // |x| above this is rejected (sums of 4 stay finite)
 
 // Maps twice-centroids to bins along all three axes at once: bin = (c2 - lo) * scale, clamped.
@@ -863,7 +868,8 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
   if (opts.bin_sample < 0 || opts.bin_sample > (1 << 24)) throw std::invalid_argument("build_bvh: bin_sample must be in 0..2^24");
   if (opts.sah_block != 0 && opts.sah_block != 1 && opts.sah_block != 2 && opts.sah_block != 4 && opts.sah_block != 8)
     throw std::invalid_argument("build_bvh: sah_block must be 0, 1, 2, 4 or 8");
-  const int sah_block = opts.sah_block != 0 ? opts.sah_block : (opts.layout == BvhLayout::Wide8 ? 4 : 1);
+  const int sah_block = opts.sah_block != 0 ? opts.sah_block
+                                            : (opts.layout == BvhLayout::Wide8 && triangles.size() >= kBlockSahMin ? 4 : 1);
   // Wide8 lanes hold 28-bit indices; the binary node pool (about 2N nodes) uses 32-bit ones.
   if (triangles.size() > size_t(opts.layout == BvhLayout::Wide8 ? BVH8_MAX_INDEX : (1u << 30)))
     throw InputError("build_bvh: too many triangles (" + std::to_string(triangles.size()) + ")");

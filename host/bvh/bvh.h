@@ -33,8 +33,9 @@ struct BvhBuildOptions {
   // (C_trav = C_isect = 1): large non-overlapping triangles stay split.
   double merge_ratio = 2.0;
   // The SAH's intersection cost is paid per block of sah_block triangles (0, 1, 2, 4 or 8;
-  // 0 = the layout's: Wide8 4, its leaf blocks tested four at a time, as Embree's sahBlockSize;
-  // BVH2 1). With blocks of 4 and max_leaf 4 every binary node of at most 4 triangles is a leaf.
+  // 0 = the layout's: Wide8 4, its leaf blocks tested four at a time, as Embree's sahBlockSize,
+  // but 1 for meshes under 1024 triangles; BVH2 1). With blocks of 4 and max_leaf 4 every binary
+  // node of at most 4 triangles is a leaf.
   int sah_block = 0;
   // Nodes of at least 16 x bin_sample triangles choose their split from every
   // (count / bin_sample)-th triangle (0 = bin all): about 10% of the build time of a 1M-triangle

@@ -837,6 +837,13 @@ TEST(BvhSah, BlocksOfFourShareALeaf) {
     EXPECT_EQ(e.leaves, 2u);
     check_any(eight, e, 8);
   }
+  // The default: blocks of four for Wide8 meshes of >= 1024 triangles (checked in
+  // BinnedWithinFivePercentOfFullSweep), one triangle for smaller ones and for BVH2.
+  BvhBuildOptions d;
+  d.layout = spmmrt::BvhLayout::Wide8;
+  EXPECT_EQ(build_bvh(four.pos, four.tri, d).sah_block, 1u);
+  d.layout = spmmrt::BvhLayout::Bvh2;
+  EXPECT_EQ(build_bvh(four.pos, four.tri, d).sah_block, 1u);
   BvhBuildOptions bad;
   bad.sah_block = 3;
   EXPECT_THROW(build_bvh(four.pos, four.tri, bad), std::invalid_argument);
