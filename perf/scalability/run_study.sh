@@ -4,7 +4,7 @@
 # docs/scalability/scalability-runK.{csv,json,log} and the PNG plots + fits (medians across
 # the runs). Usage (from the repository root):
 #   perf/scalability/run_study.sh [BUILD_DIR]        # default BUILD_DIR=build
-# Environment: REPEAT=N runs (default 3, ~2.7 min each here), RES=256x256 for a quicker,
+# Environment: REPEAT=N runs (default 3, ~1 min each here), RES=256x256 for a quicker,
 # lower-resolution run, FRAMES=N timed frames per point (default 11, 9 for the triangle
 # series; 2 warm-up frames each). FIRST=K numbers the runs from K (to add runs to a study).
 set -euo pipefail
