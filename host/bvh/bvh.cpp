@@ -113,8 +113,8 @@ static_assert(std::is_trivially_default_constructible<BNode>::value, "BNode pool
 // Below this depth the SAH split is used; beyond it object-median splits bound the depth
 // (<= kMedianDepth + log2(N) levels), so the 64-entry traversal stack cannot overflow.
 constexpr int kMedianDepth = 30;
-constexpr size_t kParallelMin = 4096;       // subtrees at least this large may be another thread's task ...
-constexpr size_t kParallelMinSmall = 256;   // ... or N / 8 in smaller meshes, but at least this
+constexpr size_t kParallelMin = 4096;       // subtrees at least this large may be another thread's task
+                                            // (or N / 8 in meshes under 32k triangles)
 constexpr size_t kParallelTreeMin = 4096;   // smaller meshes: the binary tree on one thread
 constexpr size_t kParallelMeshMin = 32768;  // smaller meshes: flattening and the triangles on one thread
 constexpr int kMaxBins = 64;
@@ -148,16 +148,27 @@ class WorkerPool {
     static WorkerPool pool;
     return pool;
   }
+  // Throws (leaving the pool as it was) when the job cannot be queued or no thread can start.
   void submit(std::function<void()> job) {
     std::lock_guard<std::mutex> lock(mu_);
-    jobs_.push_back(std::move(job));
+    if (stop_) throw std::logic_error("build_bvh: worker pool used during shutdown");
     if (idle_ > 0) {
+      jobs_.push_back(std::move(job));
       --idle_;  // reserved for this job: a second submit before it wakes starts another worker
       cv_.notify_one();
-    } else {
-      workers_.emplace_back([this] { loop(); });
+      return;
+    }
+    workers_.reserve(workers_.size() + 1);  // so that emplace_back below only starts the thread
+    jobs_.push_back(std::move(job));
+    try {
+      workers_.emplace_back([this] { loop(); });  // std::system_error when no thread can start
+    } catch (...) {
+      jobs_.pop_back();
+      throw;
     }
   }
+  // At exit (static destruction): no build may run then (a build from another static destructor
+  // or a detached thread would find the pool gone; submit throws while it stops).
   ~WorkerPool() {
     {
       std::lock_guard<std::mutex> lock(mu_);
@@ -177,6 +188,7 @@ class WorkerPool {
       jobs_.pop_front();
       lock.unlock();
       job();  // does not throw (ThreadGroup catches)
+      job = nullptr;
       lock.lock();
       ++idle_;
     }
@@ -195,12 +207,30 @@ class WorkerPool {
 class ThreadGroup {
  public:
   ~ThreadGroup() { wait(); }
+  // f's captures are destroyed after the job has signalled the group, which may then be gone:
+  // capture references and trivially destructible values only.
   template <class F>
   void run(F f) {
     {
       std::lock_guard<std::mutex> lock(mu_);
       ++running_;
     }
+    try {
+      submit(f);
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(mu_);
+      --running_;
+      throw;
+    }
+  }
+  void join() {
+    wait();
+    if (error_) std::rethrow_exception(error_);
+  }
+
+ private:
+  template <class F>
+  void submit(const F& f) {
     WorkerPool::get().submit([this, f] {
       std::exception_ptr e;
       try {
@@ -213,12 +243,6 @@ class ThreadGroup {
       if (--running_ == 0) done_.notify_all();  // under the lock: the group may go right after
     });
   }
-  void join() {
-    wait();
-    if (error_) std::rethrow_exception(error_);
-  }
-
- private:
   void wait() {
     std::unique_lock<std::mutex> lock(mu_);
     done_.wait(lock, [this] { return running_ == 0; });
@@ -274,7 +298,7 @@ struct Builder {
 
   Builder(std::vector<Ref>& r, int leaf, uint32_t shift, int nbins, int nthreads)
       : refs(r), max_leaf(leaf), block_shift(shift), bins(nbins), threads(nthreads),
-        parallel_min(std::min(kParallelMin, std::max<size_t>(kParallelMinSmall, r.size() / 8))),
+        parallel_min(std::max<size_t>(1, std::min(kParallelMin, r.size() / 8))),
         capacity(2 * r.size() + (r.size() / parallel_min + 2) * kBlock),
         pool(new BNode[capacity]),
         spawn_budget(int64_t(r.size() / parallel_min)) {}
@@ -305,7 +329,10 @@ struct Builder {
     tasks.push_back({root, 0, uint32_t(refs.size()), 0, box, cbox});
     {
       ThreadGroup helpers;
-      for (int t = 1; t < threads; ++t) helpers.run([this] { work(); });
+      // No more helpers than tasks can exist (the spawn budget): on many cores a small mesh
+      // would otherwise wake a thread per core for a handful of tasks.
+      const int64_t helpers_n = std::min<int64_t>(threads - 1, spawn_budget.load());
+      for (int64_t t = 0; t < helpers_n; ++t) helpers.run([this] { work(); });
       work();
       helpers.join();
     }
@@ -382,17 +409,19 @@ struct Builder {
     // Most nodes of 2-4 triangles end here (all of them for blocks of 4): they were binned and
     // then made leaves anyway, at 300-400 cycles each.
     if (count <= uint32_t(max_leaf) && depth < kMedianDepth) {
-      float sum = 0.f, largest = 0.f;
+      float sum = 0.f, largest = 0.f;  // sum of the areas / block (scaled per term: stays finite)
       for (uint32_t i = start; i < start + count; ++i) {
         VBox b;
         b.grow(refs[i].lo, refs[i].hi());
         const float ai = b.half_area();
-        sum += ai;
+        sum += std::ldexp(ai, -int(block_shift));
         largest = std::max(largest, ai);
       }
-      const float bound = std::max(std::ldexp(sum, -int(block_shift)), largest);
+      const float bound = std::max(sum, largest);
       const float a = box.half_area();
-      if (a > 0.f && leaf_cost <= 1.f + 0.9999f * bound / a) return make_leaf();
+      // A box of zero area (degenerate triangles on a line or a point): the SAH cannot tell the
+      // splits apart, so the node is a leaf.
+      if (!(a > 0.f) || leaf_cost <= 1.f + 0.9999f * bound / a) return make_leaf();
     }
     // Best SAH split over all axes (bin boundaries).
     int best_axis = -1, best_split = 0;
@@ -865,7 +894,8 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
     throw std::invalid_argument("build_bvh: merge_leaf must be in 0..15");
   if (!(opts.merge_ratio >= 0.0)) throw std::invalid_argument("build_bvh: merge_ratio must be >= 0");
   if (opts.bins < 4 || opts.bins > 64) throw std::invalid_argument("build_bvh: bins must be in 4..64");
-  if (opts.bin_sample < 0 || opts.bin_sample > (1 << 24)) throw std::invalid_argument("build_bvh: bin_sample must be in 0..2^24");
+  if (opts.bin_sample != 0 && (opts.bin_sample < 16 || opts.bin_sample > (1 << 24)))
+    throw std::invalid_argument("build_bvh: bin_sample must be 0 or in 16..2^24");
   if (opts.sah_block != 0 && opts.sah_block != 1 && opts.sah_block != 2 && opts.sah_block != 4 && opts.sah_block != 8)
     throw std::invalid_argument("build_bvh: sah_block must be 0, 1, 2, 4 or 8");
   const int sah_block = opts.sah_block != 0 ? opts.sah_block
@@ -926,8 +956,7 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
     // triangles: 1.17 -> 0.84 ms with the tree on two threads; flattening did not gain).
     const int tree_threads = refs.size() >= kParallelTreeMin ? max_threads : 1;
     const int threads = refs.size() >= kParallelMeshMin ? max_threads : 1;
-    Builder b(refs, opts.max_leaf, uint32_t(sah_block == 1 ? 0 : sah_block == 2 ? 1 : sah_block == 4 ? 2 : 3), opts.bins,
-              tree_threads);
+    Builder b(refs, opts.max_leaf, uint32_t(__builtin_ctz(unsigned(sah_block))), opts.bins, tree_threads);
     b.bin_sample = uint32_t(opts.bin_sample);
     out.phases.refs_ms = since_start();
     const BNode* root = &b.pool[b.run(root_box, root_cbox)];
@@ -941,7 +970,7 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
     // only read the references and the pool). Wide8 writes them into its blocks afterwards.
     ThreadGroup emitter;
     if (opts.layout == BvhLayout::Bvh2) {
-      if (threads > 1 && refs.size() >= kParallelMin)
+      if (threads > 1)
         emitter.run([&] { emit_triangles(refs, positions, triangles, threads - 1, out.tris); });
       else
         emit_triangles(refs, positions, triangles, 1, out.tris);

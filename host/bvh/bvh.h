@@ -41,7 +41,9 @@ struct BvhBuildOptions {
   // (count / bin_sample)-th triangle (0 = bin all): about 10% of the build time of a 1M-triangle
   // mesh for +0.5% SAH (docs/PERFORMANCE.md). Smaller nodes always bin all.
   int bin_sample = 4096;
-  int threads = 0;    // 0 = std::thread::hardware_concurrency(); meshes under 32k triangles use 1
+  // 0 = std::thread::hardware_concurrency(). Meshes under 4096 triangles use one thread, under
+  // 32k one thread for everything but the binary tree.
+  int threads = 0;
 };
 
 // std::allocator, except that resize() default-initialises: elements of a trivial type are left
@@ -76,7 +78,8 @@ struct BvhData {
   BvhBlocks tris4;              // Wide8: leaf blocks of four (empty for Bvh2)
   double build_ms = 0;          // wall time of build_bvh
   // Its phases (wall ms): references and root boxes, the binary SAH tree, flattening into the
-  // device nodes (BVH2: overlapped with writing the triangles), the triangles after the nodes
+  // device nodes (BVH2: overlapped with writing the triangles from 32k triangles, which are
+  // written within it on one thread below that), the triangles after the nodes
   // (Wide8: the leaf blocks; BVH2: waiting for the triangle writer).
   struct Phases {
     double refs_ms = 0, tree_ms = 0, flatten_ms = 0, triangles_ms = 0;

@@ -236,6 +236,8 @@ void expect_identical(const BvhData& b1, const BvhData& b2) {
   ASSERT_EQ(b1.tris4.size(), b2.tris4.size());
   EXPECT_EQ(std::memcmp(b1.tris4.data(), b2.tris4.data(), b1.tris4.size() * sizeof(BvhTri4)), 0);
   EXPECT_EQ(b1.sah_cost, b2.sah_cost);
+  EXPECT_EQ(b1.binary_sah, b2.binary_sah);
+  EXPECT_EQ(b1.sah_block, b2.sah_block);
   EXPECT_EQ(b1.depth, b2.depth);
   EXPECT_EQ(b1.leaves, b2.leaves);
 }
@@ -295,10 +297,10 @@ TEST_P(BvhP, ParallelLargeSoup) {
   expect_matches_brute(m, b2, rays);
 }
 
-// Builds of several threads at once share the builder's worker pool: every build still runs its
-// jobs (a job never waits behind another build's) and equals the same build made alone, for a
-// mesh whose tree (>= 4096 triangles) and one whose flattening and triangles (>= 32768) use
-// two threads (and equals the one-thread build).
+// Builds of several threads at once share the builder's worker pool: every build finishes (a
+// lost job or a deadlock would hang it, and ctest's timeout fail it) and equals the same build
+// made alone, for a mesh whose tree (>= 4096 triangles) and one whose flattening and triangles
+// (>= 32768) use two threads (and equals the one-thread build).
 TEST_P(BvhP, ConcurrentBuildsShareTheWorkerPool) {
   std::mt19937 rng(22);
   for (const Mesh& m : {make_soup(6000, rng, 1.f, 0.02f), make_soup(40000, rng, 1.f, 0.01f)}) {
@@ -844,12 +846,32 @@ TEST(BvhSah, BlocksOfFourShareALeaf) {
   EXPECT_EQ(build_bvh(four.pos, four.tri, d).sah_block, 1u);
   d.layout = spmmrt::BvhLayout::Bvh2;
   EXPECT_EQ(build_bvh(four.pos, four.tri, d).sah_block, 1u);
+  // A node box of zero area (four degenerate triangles on one line): the SAH cannot tell splits
+  // apart, so the node is one leaf, whatever the blocks (it used to split down to single
+  // triangles, with the traversal step's cost left out).
+  Mesh line;
+  for (int k = 0; k < 4; ++k) {
+    const uint32_t v = uint32_t(line.pos.size());
+    line.pos.push_back({float(k), 0.f, 0.f});
+    line.pos.push_back({float(k) + 0.5f, 0.f, 0.f});
+    line.pos.push_back({float(k) + 0.25f, 0.f, 0.f});
+    line.tri.push_back({v, v + 1, v + 2});
+  }
+  for (const auto layout : {spmmrt::BvhLayout::Bvh2, spmmrt::BvhLayout::Wide8}) {
+    BvhBuildOptions o;
+    o.layout = layout;
+    o.merge_leaf = 0;
+    o.sah_block = 1;
+    EXPECT_EQ(build_bvh(line.pos, line.tri, o).leaves, 1u);
+  }
   BvhBuildOptions bad;
   bad.sah_block = 3;
   EXPECT_THROW(build_bvh(four.pos, four.tri, bad), std::invalid_argument);
   bad.sah_block = 0;
-  bad.bin_sample = -1;
-  EXPECT_THROW(build_bvh(four.pos, four.tri, bad), std::invalid_argument);
+  for (const int sample : {-1, 1, 15}) {
+    bad.bin_sample = sample;
+    EXPECT_THROW(build_bvh(four.pos, four.tri, bad), std::invalid_argument) << sample;
+  }
 }
 
 // Wide8 leaf merging (merge_leaf / merge_ratio): small subtrees become one leaf lane. Every
