@@ -160,6 +160,11 @@ TEST_F(Cli, InterruptWritesTheImageSoFar) {
   std::remove(out.c_str());
   // wait until a progress line shows at least one finished frame, then interrupt
   std::string log = kTmp + "/interrupt.log";
+  // The log of an earlier run must go first: the shell's loop below may read the file before the
+  // background render has truncated it, find the old progress line and interrupt the render
+  // while it is still compiling, before its first frame: a likely cause of the test's rare
+  // failures at ~1.5 s in loaded full-suite runs (not reproduced on demand).
+  std::remove(log.c_str());
   std::string cmd = "POCL_MAX_PTHREAD_COUNT=2 " + kExe + " render --spp 100000 --res 64x64 -o " + out + " 2> " +
                     log + " & pid=$!; for i in $(seq 1 240); do grep -qE ': [1-9][0-9]*/[0-9]+ spp, ' " + log +
                     " && break; sleep 0.5; done; sleep 1; kill -INT $pid; wait $pid; echo rc=$?";
@@ -169,8 +174,7 @@ TEST_F(Cli, InterruptWritesTheImageSoFar) {
   std::string all;
   while (fgets(buf, sizeof(buf), p)) all += buf;
   pclose(p);
-  // On failure, show what the render printed (this test failed twice in parallel full-suite runs,
-  // at about 1.5 s, and never alone; the log is what will tell why).
+  // On failure, show what the render printed.
   std::ifstream lf(log);
   const std::string render_log((std::istreambuf_iterator<char>(lf)), std::istreambuf_iterator<char>());
   EXPECT_NE(all.find("rc=130"), std::string::npos) << all << "\nrender log:\n" << render_log;
