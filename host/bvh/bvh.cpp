@@ -274,7 +274,11 @@ struct Builder {
   // The SAH's intersection cost is paid per block of 2^block_shift triangles (Wide8: the
   // four-wide leaf test, as Embree's sahBlockSize; BVH2: one triangle at a time).
   uint32_t block_shift = 0;
-  uint32_t blocks(uint32_t n) const { return (n + (1u << block_shift) - 1) >> block_shift; }
+  // Blocks of n triangles: n a uint32_t, or an i4 of counts (the sweep's three axes).
+  template <class N>
+  N blocks(N n) const {
+    return (n + int((1u << block_shift) - 1)) >> int(block_shift);
+  }
   int bins;
   int threads;
   size_t parallel_min;            // subtrees at least this large may be another thread's task
@@ -319,8 +323,11 @@ struct Builder {
   void set_cost(BNode& n) const {
     const BNode &l = pool[n.kid[0]], &r = pool[n.kid[1]];
     const float a = 0.5f * n.area;
-    n.cost = a > 0.f ? 1.f + 0.5f * (l.area * l.cost + r.area * r.cost) / a : 1.f + std::max(l.cost, r.cost);
-    n.sah = a > 0.f ? 1.f + 0.5f * (l.area * l.sah + r.area * r.sah) / a : 1.f + std::max(l.sah, r.sah);
+    auto subtree = [&](float lc, float rc) {
+      return a > 0.f ? 1.f + 0.5f * (l.area * lc + r.area * rc) / a : 1.f + std::max(lc, rc);
+    };
+    n.cost = subtree(l.cost, r.cost);
+    n.sah = subtree(l.sah, r.sah);
   }
 
   // Builds the tree over all references; returns the root's node index (0).
@@ -490,8 +497,7 @@ struct Builder {
       const Bin* b1 = bin[0][1];
       const Bin* b2 = bin[0][2];
       auto counts = [&](int b) { return i4{int(cnt[0][0][b]), int(cnt[0][1][b]), int(cnt[0][2][b]), 0}; };
-      const i4 bias = i4{1, 1, 1, 1} * int((1u << block_shift) - 1);
-      auto cost_units = [&](i4 n) { return __builtin_convertvector((n + bias) >> int(block_shift), v4); };  // blocks
+      auto cost_units = [&](i4 n) { return __builtin_convertvector(blocks(n), v4); };
       v4 right_cost[kMaxBins];
       {
         VBox acc[3];
@@ -629,6 +635,17 @@ void bvh_tri4_set(BvhTri4& b, int j, const BvhTri& t) {
 
 namespace {
 
+// fill(begin, end) over [0, n) in `threads` contiguous ranges, one per thread (the calling
+// thread takes the first); the ranges depend only on n and the thread count.
+template <class F>
+void parallel_ranges(size_t n, int threads, const F& fill) {
+  const int nt = std::max(1, threads);
+  ThreadGroup pool;
+  for (int k = 1; k < nt; ++k) pool.run([&fill, n, k, nt] { fill(n * k / nt, n * (k + 1) / nt); });
+  fill(0, n / nt);
+  pool.join();
+}
+
 // BVH2: the device triangles in reference order (the leaf order), filled by `threads` threads
 // over contiguous blocks.
 void emit_triangles(const std::vector<Ref>& refs, const std::vector<glm::vec3>& pos,
@@ -640,12 +657,7 @@ void emit_triangles(const std::vector<Ref>& refs, const std::vector<glm::vec3>& 
       tris[i] = make_bvh_tri(pos, tri[id], id);
     }
   };
-  const size_t n = refs.size();
-  const int nt = n >= kParallelMin ? std::max(1, threads) : 1;
-  ThreadGroup pool;
-  for (int k = 1; k < nt; ++k) pool.run([&fill, n, k, nt] { fill(n * k / nt, n * (k + 1) / nt); });
-  fill(0, n / nt);
-  pool.join();
+  parallel_ranges(refs.size(), refs.size() >= kParallelMin ? threads : 1, fill);
 }
 
 // Wide8: the leaf lanes' triangles written straight into the SoA blocks of four
@@ -708,11 +720,7 @@ void make_leaf_blocks(BvhData& out, const std::vector<Ref>& refs, const std::vec
         for (; q % 4 != 0; ++q) put(q, prev);  // the last block's padding
     }
   };
-  const int nt = refs.size() >= kParallelMin ? std::max(1, threads) : 1;
-  ThreadGroup pool;
-  for (int k = 1; k < nt; ++k) pool.run([&fill, nn, k, nt] { fill(nn * k / nt, nn * (k + 1) / nt); });
-  fill(0, nn / nt);
-  pool.join();
+  parallel_ranges(nn, refs.size() >= kParallelMin ? threads : 1, fill);
 }
 
 struct Flattener {
