@@ -544,10 +544,10 @@ struct Builder {
       // Branch-free block partition (Edelkamp & Weiss 2019, "BlockQuicksort: Avoiding Branch
       // Mispredictions in Quicksort"): the sides of B references at a time are computed from
       // each end without branches, the offsets of the misplaced ones recorded, and those swapped
-      // in pairs. The result is Hoare's order (the k-th misplaced reference from the left meets
-      // the k-th from the right), so sampled binning below sees the same references. The
-      // branches of the loop it replaced were the builder's hottest instructions (bunny tree
-      // -15%, sphere -7%).
+      // in pairs: Hoare's pairs (the k-th misplaced reference from the left with the k-th from
+      // the right), so the order is Hoare's but for the last 2 B or fewer, and the trees came
+      // out the same. The branches of the loop it replaced were the builder's hottest
+      // instructions (bunny tree -15%, sphere -7%).
       Ref* r = refs.data();
       uint32_t i = start, j = start + count;
       auto left = [&](const Ref& q) { return map.bins(q.c2())[best_axis] < best_split; };
