@@ -552,34 +552,38 @@ struct Builder {
       uint32_t i = start, j = start + count;
       auto left = [&](const Ref& q) { return map.bins(q.c2())[best_axis] < best_split; };
       constexpr uint32_t B = 32;
+      // Offsets (t = 0 .. B - 1 of at(t)) of the block's references on the wrong side; returns
+      // their number.
+      auto misplaced = [&](uint8_t* off, bool belongs_left, auto at) {
+        uint32_t n = 0;
+        for (uint32_t t = 0; t < B; ++t) {
+          off[n] = uint8_t(t);
+          n += left(at(t)) != belongs_left;
+        }
+        return n;
+      };
       uint8_t off_l[B], off_r[B];
-      uint32_t nl = 0, nr = 0, fl = 0, fr = 0;
+      uint32_t miss_l = 0, miss_r = 0, first_l = 0, first_r = 0;  // pending offsets of each block
       while (j - i >= 2 * B) {
-        if (nl == 0) {
-          fl = 0;
-          for (uint32_t t = 0; t < B; ++t) {
-            off_l[nl] = uint8_t(t);
-            nl += !left(r[i + t]);
-          }
+        if (miss_l == 0) {
+          first_l = 0;
+          miss_l = misplaced(off_l, true, [&](uint32_t t) -> const Ref& { return r[i + t]; });
         }
-        if (nr == 0) {
-          fr = 0;
-          for (uint32_t t = 0; t < B; ++t) {
-            off_r[nr] = uint8_t(t);
-            nr += left(r[j - 1 - t]);
-          }
+        if (miss_r == 0) {
+          first_r = 0;
+          miss_r = misplaced(off_r, false, [&](uint32_t t) -> const Ref& { return r[j - 1 - t]; });
         }
-        const uint32_t m = std::min(nl, nr);
-        for (uint32_t k = 0; k < m; ++k) std::swap(r[i + off_l[fl + k]], r[j - 1 - off_r[fr + k]]);
-        nl -= m;
-        nr -= m;
-        fl += m;
-        fr += m;
-        if (nl == 0) i += B;
-        if (nr == 0) j -= B;
+        const uint32_t m = std::min(miss_l, miss_r);
+        for (uint32_t k = 0; k < m; ++k) std::swap(r[i + off_l[first_l + k]], r[j - 1 - off_r[first_r + k]]);
+        miss_l -= m;
+        miss_r -= m;
+        first_l += m;
+        first_r += m;
+        if (miss_l == 0) i += B;
+        if (miss_r == 0) j -= B;
       }
       {
-        // The rest (under two blocks, including a block left half swapped) also without
+        // The rest (under two blocks, one of them possibly partly swapped) also without
         // branches: through a copy, each reference stored at the next free slot of its side.
         Ref tmp[2 * B];
         const uint32_t n = j - i;
