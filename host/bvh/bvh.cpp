@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstddef>
+#include <cstdlib>
 #include <cstring>
 #include <condition_variable>
 #include <deque>
@@ -23,6 +24,10 @@
 #include <type_traits>
 
 #include "scene/scene.h"
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 
 namespace spmmrt {
 
@@ -109,6 +114,10 @@ struct BNode {
   }
 };
 static_assert(std::is_trivially_default_constructible<BNode>::value, "BNode pool is left uninitialised");
+
+// The references and the node pool: left uninitialised and on huge pages (UninitAllocator).
+using Refs = std::vector<Ref, UninitAllocator<Ref>>;
+using NodePool = std::vector<BNode, UninitAllocator<BNode>>;
 
 // Below this depth the SAH split is used; beyond it object-median splits bound the depth
 // (<= kMedianDepth + log2(N) levels), so the 64-entry traversal stack cannot overflow.
@@ -268,7 +277,7 @@ struct Task {
 // subtree's SAH cost is set when its builder returns, except above children built by another
 // task: those nodes are finished afterwards, deepest first.
 struct Builder {
-  std::vector<Ref>& refs;
+  Refs& refs;
   int max_leaf;
   uint32_t bin_sample = 0;  // BvhBuildOptions::bin_sample
   // The SAH's intersection cost is paid per block of 2^block_shift triangles (Wide8: the
@@ -283,7 +292,7 @@ struct Builder {
   int threads;
   size_t parallel_min;            // subtrees at least this large may be another thread's task
   size_t capacity;                // 2N - 1 nodes plus one partly used block per task
-  std::unique_ptr<BNode[]> pool;
+  NodePool pool;
   std::atomic<uint32_t> used{1};  // slot 0 is the root
   static constexpr uint32_t kBlock = 256;
   struct Slots {
@@ -300,11 +309,11 @@ struct Builder {
   // change), so the last, partly used block of each task fits the pool's spare blocks.
   std::atomic<int64_t> spawn_budget;
 
-  Builder(std::vector<Ref>& r, int leaf, uint32_t shift, int nbins, int nthreads)
+  Builder(Refs& r, int leaf, uint32_t shift, int nbins, int nthreads)
       : refs(r), max_leaf(leaf), block_shift(shift), bins(nbins), threads(nthreads),
         parallel_min(std::max<size_t>(1, std::min(kParallelMin, r.size() / 8))),
         capacity(2 * r.size() + (r.size() / parallel_min + 2) * kBlock),
-        pool(new BNode[capacity]),
+        pool(capacity),
         spawn_budget(int64_t(r.size() / parallel_min)) {}
 
   // Two consecutive slots for the children of a node.
@@ -417,11 +426,12 @@ struct Builder {
     // then made leaves anyway, at 300-400 cycles each.
     if (count <= uint32_t(max_leaf) && depth < kMedianDepth) {
       float sum = 0.f, largest = 0.f;  // sum of the areas / block (scaled per term: stays finite)
+      const float per_block = 1.f / float(1u << block_shift);
       for (uint32_t i = start; i < start + count; ++i) {
         VBox b;
         b.grow(refs[i].lo, refs[i].hi());
         const float ai = b.half_area();
-        sum += std::ldexp(ai, -int(block_shift));
+        sum += ai * per_block;  // ai / 2^block_shift, exactly as ldexp (one rounding)
         largest = std::max(largest, ai);
       }
       const float bound = std::max(sum, largest);
@@ -658,6 +668,19 @@ bool zero_area(const glm::vec3& a, const glm::vec3& b, const glm::vec3& c) {
 
 }  // namespace
 
+void* large_allocate(size_t bytes) {
+  const size_t size = (bytes + kHugePageBytes - 1) / kHugePageBytes * kHugePageBytes;
+  if (size < bytes) throw std::bad_alloc();
+  void* p = std::aligned_alloc(kHugePageBytes, size);
+  if (!p) throw std::bad_alloc();
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+  madvise(p, size, MADV_HUGEPAGE);  // advice only: without THP the pages stay 4 KiB
+#endif
+  return p;
+}
+
+void large_deallocate(void* p, size_t) noexcept { std::free(p); }
+
 BvhTri make_bvh_tri(const std::vector<glm::vec3>& pos, const glm::uvec3& t, uint32_t id) {
   const glm::vec3& a = pos[t.x];
   const bool degenerate = zero_area(a, pos[t.y], pos[t.z]);
@@ -691,7 +714,7 @@ void parallel_ranges(size_t n, int threads, const F& fill) {
 
 // BVH2: the device triangles in reference order (the leaf order), filled by `threads` threads
 // over contiguous blocks.
-void emit_triangles(const std::vector<Ref>& refs, const std::vector<glm::vec3>& pos,
+void emit_triangles(const Refs& refs, const std::vector<glm::vec3>& pos,
                     const std::vector<glm::uvec3>& tri, int threads, std::vector<BvhTri>& tris) {
   tris.resize(refs.size());
   auto fill = [&](size_t begin, size_t end) {
@@ -718,7 +741,7 @@ uint32_t leaf_slot(uint32_t p, uint32_t count) {
   return (p % 4 + count + 3) / 4 > (count + 3) / 4 ? (p + 3) & ~3u : p;
 }
 
-void make_leaf_blocks(BvhData& out, const std::vector<Ref>& refs, const std::vector<glm::vec3>& pos,
+void make_leaf_blocks(BvhData& out, const Refs& refs, const std::vector<glm::vec3>& pos,
                       const std::vector<glm::uvec3>& tri, int threads) {
   auto leaf = [](uint32_t lane) { return lane != BVH_INVALID && bvh8_lane_count(lane) > 0; };
   const size_t nn = out.nodes8.size();
@@ -740,7 +763,17 @@ void make_leaf_blocks(BvhData& out, const std::vector<Ref>& refs, const std::vec
   if (size_t(p) > size_t(BVH8_MAX_INDEX))
     throw InputError("build_bvh: too many triangle slots for Wide8 (" + std::to_string(p) + ")");
   out.tris4.resize((size_t(p) + 3) / 4);
+  // The triangles are gathered from the mesh in leaf order: the indices and positions of the
+  // references 8 and 16 ahead are prefetched, the two steps of the dependent gather.
+  const uint32_t nref = uint32_t(refs.size());
   auto put = [&](uint32_t slot, uint32_t ref) {
+    if (ref + 16 < nref) __builtin_prefetch(&tri[refs[ref + 16].id()]);
+    if (ref + 8 < nref) {
+      const glm::uvec3& ahead = tri[refs[ref + 8].id()];
+      __builtin_prefetch(&pos[ahead.x]);
+      __builtin_prefetch(&pos[ahead.y]);
+      __builtin_prefetch(&pos[ahead.z]);
+    }
     const uint32_t id = refs[ref].id();
     bvh_tri4_set(out.tris4[slot / 4], int(slot % 4), make_bvh_tri(pos, tri[id], id));
   };
@@ -767,7 +800,7 @@ void make_leaf_blocks(BvhData& out, const std::vector<Ref>& refs, const std::vec
 }
 
 struct Flattener {
-  const std::vector<Ref>& refs;
+  const Refs& refs;
   const BNode* pool;
   const std::vector<glm::vec3>& pos;
   const std::vector<glm::uvec3>& tri;
@@ -963,7 +996,7 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
     if (std::max({std::fabs(p.x), std::fabs(p.y), std::fabs(p.z)}) > kMaxCoordinate)
       throw InputError("build_bvh: positions[" + std::to_string(v) + "] has a coordinate of magnitude > 1e37");
   }
-  std::vector<Ref> refs(triangles.size());
+  Refs refs(triangles.size());
   VBox root_box, root_cbox;
   for (size_t i = 0; i < triangles.size(); ++i) {
     const glm::uvec3& t = triangles[i];
@@ -1026,7 +1059,7 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
       else
         emit_triangles(refs, positions, triangles, 1, out.tris);
     }
-    Flattener f{refs, b.pool.get(), positions, triangles, out, inv, uint32_t(opts.layout == BvhLayout::Wide8 ? opts.merge_leaf : 0),
+    Flattener f{refs, b.pool.data(), positions, triangles, out, inv, uint32_t(opts.layout == BvhLayout::Wide8 ? opts.merge_leaf : 0),
                  float(opts.merge_ratio)};
     if (opts.layout == BvhLayout::Wide8) {
       out.nodes8.emplace_back();

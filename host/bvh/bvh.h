@@ -46,10 +46,23 @@ struct BvhBuildOptions {
   int threads = 0;
 };
 
-// std::allocator, except that resize() default-initialises: elements of a trivial type are left
-// unwritten instead of zeroed. The builder writes every leaf block on several threads, which
-// then also take the page faults; zeroing the 48 MB of a 1M-triangle mesh first took 18-20 ms
-// on one thread.
+// Arrays of at least kLargeArrayBytes come from 2 MiB-aligned memory advised to transparent huge
+// pages (madvise MADV_HUGEPAGE where the kernel has it, as Embree does for its BVH memory): the
+// first touch of a fresh array then takes one page fault per 2 MiB instead of per 4 KiB. The
+// builder's arrays of a 1M-triangle mesh are about 130 MB touched once each (docs/PERFORMANCE.md).
+// Smaller arrays use operator new: glibc serves those from its heap, whose pages a later build
+// reuses without faults (glibc maps arrays above 32 MiB afresh every time), and a bunny-sized
+// build with its 3.5 MB of leaf blocks on huge pages took 2.5x as long to write them. Throws
+// std::bad_alloc as operator new does.
+constexpr size_t kHugePageBytes = size_t(2) << 20;
+constexpr size_t kLargeArrayBytes = size_t(32) << 20;
+void* large_allocate(size_t bytes);
+void large_deallocate(void* p, size_t bytes) noexcept;
+
+// std::allocator, except that resize() default-initialises (elements of a trivial type are left
+// unwritten instead of zeroed) and large arrays get huge pages (large_allocate). The builder
+// writes every leaf block on several threads, which then also take the page faults; zeroing the
+// 48 MB of a 1M-triangle mesh first took 18-20 ms on one thread.
 template <class T>
 struct UninitAllocator : std::allocator<T> {
   template <class U>
@@ -59,6 +72,16 @@ struct UninitAllocator : std::allocator<T> {
   UninitAllocator() = default;
   template <class U>
   UninitAllocator(const UninitAllocator<U>&) noexcept {}
+  T* allocate(size_t n) {
+    if (n > size_t(-1) / sizeof(T)) throw std::bad_array_new_length();
+    return n * sizeof(T) >= kLargeArrayBytes ? static_cast<T*>(large_allocate(n * sizeof(T))) : std::allocator<T>::allocate(n);
+  }
+  void deallocate(T* p, size_t n) noexcept {
+    if (n * sizeof(T) >= kLargeArrayBytes)
+      large_deallocate(p, n * sizeof(T));
+    else
+      std::allocator<T>::deallocate(p, n);
+  }
   template <class U>
   void construct(U* p) noexcept(std::is_nothrow_default_constructible<U>::value) {
     ::new (static_cast<void*>(p)) U;

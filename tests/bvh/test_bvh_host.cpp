@@ -21,6 +21,10 @@ using namespace bvhtest;
 using spmmrt::BvhBuildOptions;
 using spmmrt::BvhData;
 using spmmrt::build_bvh;
+using spmmrt::BvhBlocks;
+using spmmrt::kHugePageBytes;
+using spmmrt::kLargeArrayBytes;
+using spmmrt::UninitAllocator;
 
 namespace {
 
@@ -295,6 +299,40 @@ TEST_P(BvhP, ParallelLargeSoup) {
   BvhData b2 = build_thread_independent(m, opt());
   std::vector<Ray> rays = random_rays(m, 100, rng);
   expect_matches_brute(m, b2, rays);
+}
+
+// A mesh whose node pool (about 2N x 56 B) and leaf blocks exceed kLargeArrayBytes: those arrays
+// take the huge-page path of UninitAllocator (large_allocate), the rest the heap. The tree must
+// still be exact and the same on one thread and two.
+TEST_P(BvhP, LargeArraysTakeTheHugePagePath) {
+  std::mt19937 rng(5);
+  Mesh m = make_soup(330000, rng, 1.f, 0.004f);
+  ASSERT_GE(2 * m.tri.size() * 56, kLargeArrayBytes);
+  BvhData b = build_thread_independent(m, opt());
+  std::vector<Ray> rays = random_rays(m, 60, rng);
+  expect_matches_brute(m, b, rays);
+}
+
+TEST(BvhAlloc, LargeArraysAreHugePageAlignedAndSmallOnesAreNot) {
+  UninitAllocator<BvhTri4> a;
+  const size_t big = kLargeArrayBytes / sizeof(BvhTri4) + 1, small = 1000;
+  BvhTri4* p = a.allocate(big);
+  EXPECT_EQ(reinterpret_cast<uintptr_t>(p) % kHugePageBytes, 0u);
+  p[0].id.x = 1u;  // the whole array is writable
+  p[big - 1].id.w = 2u;
+  EXPECT_EQ(p[0].id.x + p[big - 1].id.w, 3u);
+  a.deallocate(p, big);
+  BvhTri4* q = a.allocate(small);
+  EXPECT_EQ(reinterpret_cast<uintptr_t>(q) % alignof(BvhTri4), 0u);
+  q[small - 1].id.x = 7u;
+  a.deallocate(q, small);
+  // Sizes that cannot be allocated throw as operator new does, never return null.
+  EXPECT_THROW(a.allocate(size_t(-1) / sizeof(BvhTri4) + 1), std::bad_alloc);
+  EXPECT_THROW(a.allocate(size_t(1) << 56), std::bad_alloc);
+  // A vector of them leaves the elements unwritten (no zeroing pass) and stays usable.
+  BvhBlocks v(big);
+  v.back().id.y = 9u;
+  EXPECT_EQ(v.back().id.y, 9u);
 }
 
 // Builds of several threads at once share the builder's worker pool: every build finishes (a
