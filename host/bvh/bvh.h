@@ -49,7 +49,8 @@ struct BvhBuildOptions {
 // Arrays of at least kLargeArrayBytes come from 2 MiB-aligned memory advised to transparent huge
 // pages (madvise MADV_HUGEPAGE where the kernel has it, as Embree does for its BVH memory): the
 // first touch of a fresh array then takes one page fault per 2 MiB instead of per 4 KiB. The
-// builder's arrays of a 1M-triangle mesh are about 130 MB touched once each (docs/PERFORMANCE.md).
+// node pool and the leaf blocks of a 1M-triangle mesh (117 and 44 MB) are such arrays, written
+// once each (docs/PERFORMANCE.md, "BVH build").
 // Smaller arrays use operator new: glibc serves those from its heap, whose pages a later build
 // reuses without faults (glibc maps arrays above 32 MiB afresh every time), and a bunny-sized
 // build with its 3.5 MB of leaf blocks on huge pages took 2.5x as long to write them. Throws
