@@ -115,7 +115,7 @@ struct BNode {
 };
 static_assert(std::is_trivially_default_constructible<BNode>::value, "BNode pool is left uninitialised");
 
-// The references and the node pool: left uninitialised and on huge pages (UninitAllocator).
+// The references and the node pool: left uninitialised, on huge pages when large (UninitAllocator).
 using Refs = std::vector<Ref, UninitAllocator<Ref>>;
 using NodePool = std::vector<BNode, UninitAllocator<BNode>>;
 

@@ -301,9 +301,9 @@ TEST_P(BvhP, ParallelLargeSoup) {
   expect_matches_brute(m, b2, rays);
 }
 
-// A mesh whose node pool (about 2N x 56 B) and leaf blocks exceed kLargeArrayBytes: those arrays
-// take the huge-page path of UninitAllocator (large_allocate), the rest the heap. The tree must
-// still be exact and the same on one thread and two.
+// A mesh whose node pool (about 2N x 56 B, sizeof(BNode) in bvh.cpp) exceeds kLargeArrayBytes:
+// the pool takes the huge-page path of UninitAllocator (large_allocate), the smaller arrays the
+// heap. The tree must still be exact and the same on one thread and two.
 TEST_P(BvhP, LargeArraysTakeTheHugePagePath) {
   std::mt19937 rng(5);
   Mesh m = make_soup(330000, rng, 1.f, 0.004f);
@@ -313,7 +313,7 @@ TEST_P(BvhP, LargeArraysTakeTheHugePagePath) {
   expect_matches_brute(m, b, rays);
 }
 
-TEST(BvhAlloc, LargeArraysAreHugePageAlignedAndSmallOnesAreNot) {
+TEST(BvhAlloc, LargeArraysAreHugePageAlignedAndBadSizesThrow) {
   UninitAllocator<BvhTri4> a;
   const size_t big = kLargeArrayBytes / sizeof(BvhTri4) + 1, small = 1000;
   BvhTri4* p = a.allocate(big);
