@@ -24,13 +24,11 @@ typedef int8 i8v;
 SPMM_FN f8v f8v_splat(float s) { return (f8v)(s); }
 /* (a - o) * inv per lane. */
 SPMM_FN f8v f8v_slab(f8v a, float o, float inv) { return (a - o) * inv; }
-SPMM_FN f8v f8v_scale(f8v a, float s) { return a * s; }
 /* cur := x where x > cur (NaN lanes of x leave cur: Ize's conservative rule, see intersect.h). */
 SPMM_FN f8v f8v_max_keep(f8v cur, f8v x) { return select(cur, x, x > cur); }
 SPMM_FN f8v f8v_min_keep(f8v cur, f8v x) { return select(cur, x, x < cur); }
 SPMM_FN i8v f8v_le(f8v a, f8v b) { return a <= b; }
 SPMM_FN void f8v_store(f8v a, float* p) { vstore8(a, 0, p); }
-SPMM_FN void i8v_store(i8v a, int* p) { vstore8(a, 0, p); }
 #else
 typedef struct alignas(32) f8v { float s[8]; } f8v;
 typedef struct alignas(32) i8v { int s[8]; } i8v;
@@ -43,11 +41,6 @@ SPMM_FN f8v f8v_splat(float s) {
 SPMM_FN f8v f8v_slab(f8v a, float o, float inv) {
   f8v r;
   for (int k = 0; k < 8; ++k) r.s[k] = (a.s[k] - o) * inv;
-  return r;
-}
-SPMM_FN f8v f8v_scale(f8v a, float s) {
-  f8v r;
-  for (int k = 0; k < 8; ++k) r.s[k] = a.s[k] * s;
   return r;
 }
 SPMM_FN f8v f8v_max_keep(f8v cur, f8v x) {
@@ -64,7 +57,42 @@ SPMM_FN i8v f8v_le(f8v a, f8v b) {
   return r;
 }
 SPMM_FN void f8v_store(f8v a, float* p) { std::memcpy(p, a.s, sizeof(a.s)); }
-SPMM_FN void i8v_store(i8v a, int* p) { std::memcpy(p, a.s, sizeof(a.s)); }
+#endif
+
+/* The lanes of a 0 / -1 lane mask as bits (bit k = lane k), and the lowest set bit. With an x86
+ * OpenCL compiler (PoCL) these are one movmsk and one tzcnt instruction; elsewhere (GPU drivers,
+ * or -DSPMM_PORTABLE_BITS, which the tests build too) an OR tree and clz. */
+#ifdef SPMM_DEVICE
+#if !defined(SPMM_PORTABLE_BITS) && defined(__x86_64__) && defined(__AVX__) && defined(__has_builtin)
+#if __has_builtin(__builtin_ia32_movmskps256) && __has_builtin(__builtin_ia32_movmskps) && __has_builtin(__builtin_ctz)
+#define SPMM_X86_BITS 1
+#endif
+#endif
+#ifdef SPMM_X86_BITS
+SPMM_FN uint i8v_bits(i8v m) { return (uint)__builtin_ia32_movmskps256(as_float8(m)); }
+SPMM_FN uint i4_bits(int4 m) { return (uint)__builtin_ia32_movmskps(as_float4(m)); }
+SPMM_FN uint bits_lowest(uint m) { return (uint)__builtin_ctz(m); }
+#else
+SPMM_FN uint i8v_bits(i8v m) {
+  const int8 b = m & (int8)(1, 2, 4, 8, 16, 32, 64, 128);
+  const int4 s = b.lo | b.hi;
+  const int2 t = s.lo | s.hi;
+  return (uint)(t.x | t.y);
+}
+SPMM_FN uint i4_bits(int4 m) {
+  const int4 b = m & (int4)(1, 2, 4, 8);
+  const int2 t = b.lo | b.hi;
+  return (uint)(t.x | t.y);
+}
+SPMM_FN uint bits_lowest(uint m) { return 31u - clz(m & (0u - m)); }
+#endif
+#else
+SPMM_FN uint i8v_bits(i8v m) {
+  uint r = 0u;
+  for (int k = 0; k < 8; ++k) r |= m.s[k] ? (1u << k) : 0u;
+  return r;
+}
+SPMM_FN uint bits_lowest(uint m) { return (uint)__builtin_ctz(m); }
 #endif
 
 typedef struct BvhNode8 {
@@ -126,7 +154,7 @@ SPMM_FN int bvh_tri4_test(const SPMM_GLOBAL BvhTri4* b, int lo, int hi, const Ra
   /* Only the lanes [lo, hi) of the leaf being tested can send the block to the fallback. */
   const int4 lane = (int4)(0, 1, 2, 3);
   const int4 mine = (lane >= lo) & (lane < hi);
-  if (any(((U == 0.0f) | (V == 0.0f) | (W == 0.0f)) & mine)) return -1;
+  if (i4_bits(((U == 0.0f) | (V == 0.0f) | (W == 0.0f)) & mine) != 0u) return -1;
   const int4 outside = ((U < 0.0f) | (V < 0.0f) | (W < 0.0f)) & ((U > 0.0f) | (V > 0.0f) | (W > 0.0f));
   const float4 det = U + V + W;
   const float4 T = SPMM_WT_SCALED_T(s, U, V, W, Az, Bz, Cz);
@@ -136,7 +164,7 @@ SPMM_FN int bvh_tri4_test(const SPMM_GLOBAL BvhTri4* b, int lo, int hi, const Ra
   *t_out = t;
   *u_out = V * rcp;
   *v_out = W * rcp;
-  return (ok.x ? 1 : 0) | (ok.y ? 2 : 0) | (ok.z ? 4 : 0) | (ok.w ? 8 : 0);
+  return (int)i4_bits(ok & mine);
 }
 #endif
 
@@ -161,6 +189,7 @@ SPMM_FN int bvh8_leaf(const SPMM_GLOBAL BvhTri4* blocks, uint first, uint count,
     float4 t4, u4, v4;
     const int m = bvh_tri4_test(b, lo, hi, sh, op, tmin, *tmax, &t4, &u4, &v4);
     if (m == 0) continue;
+    if (any_hit && m > 0) return 1; /* m holds only the hit lanes of [lo, hi) */
 #endif
     for (int j = lo; j < hi; ++j) {
       real th, uh, vh;
@@ -204,6 +233,7 @@ SPMM_FN int bvh8_leaf_any(const SPMM_GLOBAL BvhTri4* blocks, uint first, uint co
 /* Per-ray data of the wide box test (float, as the node data). */
 typedef struct Ray8Pre {
   float ox, oy, oz, ix, iy, iz;
+  float fx, fy, fz; /* ix, iy, iz times SPMM_BOX_TFAR_SCALE: the far planes' factors */
   int nx, ny, nz;
 } Ray8Pre;
 
@@ -215,32 +245,38 @@ SPMM_FN Ray8Pre ray8_pre(Ray r) {
   p.ix = 1.0f / (float)r.d.x;
   p.iy = 1.0f / (float)r.d.y;
   p.iz = 1.0f / (float)r.d.z;
+  /* Ize's scale folded into the reciprocal once per ray: (b - o) * (inv * s) has as many
+   * roundings as ((b - o) * inv) * s, so the same bound, and saves three products per node.
+   * (A product of two floats is exact in double, so this is a float product in every build.) */
+  p.fx = (float)(p.ix * SPMM_BOX_TFAR_SCALE);
+  p.fy = (float)(p.iy * SPMM_BOX_TFAR_SCALE);
+  p.fz = (float)(p.iz * SPMM_BOX_TFAR_SCALE);
   p.nx = p.ix < 0.0f;
   p.ny = p.iy < 0.0f;
   p.nz = p.iz < 0.0f;
   return p;
 }
 
-/* Ize's conservative slab test (intersect.h, ray_box_ize) on all 8 child boxes at once; writes
- * the entry distances and the hit mask (non-zero = hit) per lane. */
-SPMM_FN void bvh8_node_test(const SPMM_GLOBAL BvhNode8* n, const Ray8Pre* p, float tmin, float tmax,
-                            float* tnear, int* hit) {
+/* Ize's conservative slab test (intersect.h, ray_box_ize) on all 8 child boxes at once: the
+ * entry distances in *tnear and the hit lanes as bits (bit k = lane k). */
+SPMM_FN uint bvh8_node_hits(const SPMM_GLOBAL BvhNode8* n, const Ray8Pre* p, float tmin, float tmax, f8v* tnear) {
   SPMM_BVH_STAT_NODE();
   f8v tn = f8v_splat(tmin), tf = f8v_splat(tmax);
-  const float sc = 1.00000024f; /* SPMM_BOX_TFAR_SCALE */
   tn = f8v_max_keep(tn, f8v_slab(p->nx ? n->hix : n->lox, p->ox, p->ix));
-  tf = f8v_min_keep(tf, f8v_scale(f8v_slab(p->nx ? n->lox : n->hix, p->ox, p->ix), sc));
+  tf = f8v_min_keep(tf, f8v_slab(p->nx ? n->lox : n->hix, p->ox, p->fx));
   tn = f8v_max_keep(tn, f8v_slab(p->ny ? n->hiy : n->loy, p->oy, p->iy));
-  tf = f8v_min_keep(tf, f8v_scale(f8v_slab(p->ny ? n->loy : n->hiy, p->oy, p->iy), sc));
+  tf = f8v_min_keep(tf, f8v_slab(p->ny ? n->loy : n->hiy, p->oy, p->fy));
   tn = f8v_max_keep(tn, f8v_slab(p->nz ? n->hiz : n->loz, p->oz, p->iz));
-  tf = f8v_min_keep(tf, f8v_scale(f8v_slab(p->nz ? n->loz : n->hiz, p->oz, p->iz), sc));
-  f8v_store(tn, tnear);
-  i8v_store(f8v_le(tn, tf), hit);
+  tf = f8v_min_keep(tf, f8v_slab(p->nz ? n->loz : n->hiz, p->oz, p->fz));
+  *tnear = tn;
+  return i8v_bits(f8v_le(tn, tf));
 }
 
-/* Closest hit, same contract as bvh_closest (geom/bvh.h). Leaf lanes are intersected when
- * their box is hit; inner lanes are visited nearest first (insertion sort of <= 8 entries), the
- * others pushed with their entry distance and skipped on pop when beyond the closest hit. */
+/* Closest hit, same contract as bvh_closest (geom/bvh.h). The hit lanes of a node are visited
+ * through its bit mask in lane order (Embree's mask-and-bit-scan loop: one branch per hit lane,
+ * not one per lane). Leaf lanes are intersected at once; of the inner lanes the nearest (by entry
+ * distance; the later lane on ties) is visited next and the others are pushed with their entry
+ * distance, skipped on pop when beyond the closest hit. */
 SPMM_FN int bvh8_closest(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL BvhTri4* tris, Ray ray,
                          Hit* hit) {
   if (!bvh_ray_traceable(ray)) return bvh_closest_result(0, 0u, ray.tmax, (real)0, (real)0, ray.tmax, 0, hit);
@@ -259,45 +295,44 @@ SPMM_FN int bvh8_closest(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL Bv
   for (;;) {
     const SPMM_GLOBAL BvhNode8* n = nodes + node;
     float tn[8];
-    int hm[8];
-    bvh8_node_test(n, &p, tmin, tcull, tn, hm);
-    uint cn[8];
-    float ct[8];
-    int nc = 0;
-    for (int k = 0; k < 8; ++k) {
-      if (!hm[k]) continue;
-      uint cnt = bvh8_lane_count(n->lane[k]), ch = bvh8_lane_index(n->lane[k]);
+    f8v tnv;
+    uint m = bvh8_node_hits(n, &p, tmin, tcull, &tnv);
+    f8v_store(tnv, tn);
+    uint near_node = BVH_INVALID;
+    float near_t = 0.0f;
+    while (m != 0u) {
+      const uint k = bits_lowest(m);
+      m &= m - 1u;
+      const uint w = n->lane[k];
+      const uint cnt = bvh8_lane_count(w), ch = bvh8_lane_index(w);
       if (cnt > 0u) {
         bvh8_leaf_closest(tris, ch, cnt, &sh, ray.o, ray.tmin, &tmax, &best, &bu, &bv);
         tcull = (float)(tmax * SPMM_BOX_CULL_SCALE);
-      } else {
-        /* Insertion sort, descending t (nearest last). */
-        int j = nc++;
-        while (j > 0 && ct[j - 1] < tn[k]) {
-          ct[j] = ct[j - 1];
-          cn[j] = cn[j - 1];
-          --j;
-        }
-        ct[j] = tn[k];
-        cn[j] = ch;
+        continue;
       }
-    }
-    /* Push all but the nearest (far first), then continue with the nearest. */
-    int next = -1;
-    for (int j = 0; j < nc; ++j) {
-      if (ct[j] > tcull) continue;
-      if (j == nc - 1) {
-        next = j;
-      } else if (sp < BVH8_STACK_SIZE) {
-        st_node[sp] = cn[j];
-        st_t[sp] = ct[j];
+      uint push_node = ch;
+      float push_t = tn[k];
+      if (near_node == BVH_INVALID) {
+        near_node = ch;
+        near_t = tn[k];
+        continue;
+      }
+      if (tn[k] <= near_t) {
+        push_node = near_node;
+        push_t = near_t;
+        near_node = ch;
+        near_t = tn[k];
+      }
+      if (sp < BVH8_STACK_SIZE) {
+        st_node[sp] = push_node;
+        st_t[sp] = push_t;
         ++sp;
       } else {
         flags |= BVH_STACK_OVERFLOW;
       }
     }
-    if (next >= 0) {
-      node = cn[next];
+    if (near_node != BVH_INVALID && near_t <= tcull) {
+      node = near_node;
       continue;
     }
     /* Pop the next subtree that can still hold a closer hit. */
@@ -318,7 +353,7 @@ SPMM_FN int bvh8_closest(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL Bv
 }
 
 /* Any hit in (tmin, tmax), same contract as bvh_occluded. No sorting: occlusion only needs some
- * hit, so inner lanes are pushed in lane order. */
+ * hit, so the hit lanes are taken in lane order (leaves tested at once, inner lanes pushed). */
 SPMM_FN int bvh8_occluded(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL BvhTri4* tris,
                           Ray ray) {
   if (!bvh_ray_traceable(ray)) return 0;
@@ -329,15 +364,16 @@ SPMM_FN int bvh8_occluded(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL B
   int flags = 0;
   uint stack[BVH8_STACK_SIZE];
   int sp = 0;
-  stack[sp++] = 0u;
-  while (sp > 0) {
-    const SPMM_GLOBAL BvhNode8* n = nodes + stack[--sp];
-    float tn[8];
-    int hm[8];
-    bvh8_node_test(n, &p, tmin, tcull, tn, hm);
-    for (int k = 0; k < 8; ++k) {
-      if (!hm[k]) continue;
-      uint cnt = bvh8_lane_count(n->lane[k]), ch = bvh8_lane_index(n->lane[k]);
+  uint node = 0u;
+  for (;;) {
+    const SPMM_GLOBAL BvhNode8* n = nodes + node;
+    f8v tn;
+    uint m = bvh8_node_hits(n, &p, tmin, tcull, &tn);
+    while (m != 0u) {
+      const uint k = bits_lowest(m);
+      m &= m - 1u;
+      const uint w = n->lane[k];
+      const uint cnt = bvh8_lane_count(w), ch = bvh8_lane_index(w);
       if (cnt > 0u) {
         if (bvh8_leaf_any(tris, ch, cnt, &sh, ray.o, ray.tmin, ray.tmax)) return flags | 1;
       } else if (sp < BVH8_STACK_SIZE) {
@@ -346,6 +382,8 @@ SPMM_FN int bvh8_occluded(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL B
         flags |= BVH_STACK_OVERFLOW;
       }
     }
+    if (sp == 0) break;
+    node = stack[--sp];
   }
   return flags;
 }

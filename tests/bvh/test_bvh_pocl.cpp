@@ -23,7 +23,7 @@ struct Cl {
   cl::Program prog;
 };
 
-bool make_cl(Cl* c, std::string* why) {
+bool make_cl(Cl* c, std::string* why, const char* extra_opts = "") {
   std::vector<cl::Platform> plats;
   cl::Platform::get(&plats);
   for (auto& p : plats) {
@@ -41,7 +41,7 @@ bool make_cl(Cl* c, std::string* why) {
     std::stringstream ss;
     ss << f.rdbuf();
     c->prog = cl::Program(c->ctx, ss.str());
-    std::string opts = "-cl-std=CL1.2 -I " SPMMRT_SOURCE_DIR "/kernels";
+    std::string opts = std::string("-cl-std=CL1.2 -I " SPMMRT_SOURCE_DIR "/kernels ") + extra_opts;
     try {
       c->prog.build({c->dev}, opts.c_str());
     } catch (const cl::Error&) {
@@ -65,20 +65,28 @@ std::vector<float4> pack(const std::vector<Ray>& rays) {
 
 }  // namespace
 
-class BvhPocl : public ::testing::TestWithParam<spmmrt::BvhLayout> {};
+// A layout, and whether the kernels are built with -DSPMM_PORTABLE_BITS: the Wide8 traversal's
+// lane masks then take the OR-tree and clz path of GPU drivers instead of PoCL's movmsk / tzcnt
+// builtins, so that path is run in CI too.
+struct PoclCase {
+  spmmrt::BvhLayout layout;
+  bool portable_bits;
+};
+
+class BvhPocl : public ::testing::TestWithParam<PoclCase> {};
 
 TEST_P(BvhPocl, DeviceTraversalMatchesBruteForce) {
-  const bool wide = GetParam() == spmmrt::BvhLayout::Wide8;
+  const bool wide = GetParam().layout == spmmrt::BvhLayout::Wide8;
   const std::string pre = wide ? "trace8_" : "trace_";
   Cl c;
   std::string why;
-  ASSERT_TRUE(make_cl(&c, &why)) << why;
+  ASSERT_TRUE(make_cl(&c, &why, GetParam().portable_bits ? "-DSPMM_PORTABLE_BITS" : "")) << why;
   std::mt19937 rng(21);
   Mesh m = make_soup(1500, rng, 1.f, 0.2f);
   append(m, make_uv_sphere(40, 20, 0.6f));
   append(m, make_grid(16, 2.f, glm::vec3(-1, -1, -1)));
   spmmrt::BvhBuildOptions opts;
-  opts.layout = GetParam();
+  opts.layout = GetParam().layout;
   spmmrt::BvhData b = spmmrt::build_bvh(m.pos, m.tri, opts);
   std::vector<Ray> rays = random_rays(m, 4000, rng);
   // Axis-parallel rays onto grid vertices (shared edges and vertices, +-0 components).
@@ -146,7 +154,10 @@ TEST_P(BvhPocl, DeviceTraversalMatchesBruteForce) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Layouts, BvhPocl,
-                         ::testing::Values(spmmrt::BvhLayout::Bvh2, spmmrt::BvhLayout::Wide8),
-                         [](const ::testing::TestParamInfo<spmmrt::BvhLayout>& i) {
-                           return i.param == spmmrt::BvhLayout::Wide8 ? "Wide8" : "Bvh2";
+                         ::testing::Values(PoclCase{spmmrt::BvhLayout::Bvh2, false},
+                                           PoclCase{spmmrt::BvhLayout::Wide8, false},
+                                           PoclCase{spmmrt::BvhLayout::Wide8, true}),
+                         [](const ::testing::TestParamInfo<PoclCase>& i) {
+                           if (i.param.layout == spmmrt::BvhLayout::Bvh2) return std::string("Bvh2");
+                           return std::string(i.param.portable_bits ? "Wide8PortableBits" : "Wide8");
                          });
