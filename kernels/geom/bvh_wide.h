@@ -71,7 +71,6 @@ SPMM_FN void f8v_store(f8v a, float* p) { std::memcpy(p, a.s, sizeof(a.s)); }
 #ifdef SPMM_X86_BITS
 SPMM_FN uint i8v_bits(i8v m) { return (uint)__builtin_ia32_movmskps256(as_float8(m)); }
 SPMM_FN uint i4_bits(int4 m) { return (uint)__builtin_ia32_movmskps(as_float4(m)); }
-SPMM_FN uint bits_lowest(uint m) { return (uint)__builtin_ctz(m); }
 #else
 SPMM_FN uint i8v_bits(i8v m) {
   const int8 b = m & (int8)(1, 2, 4, 8, 16, 32, 64, 128);
@@ -92,6 +91,8 @@ SPMM_FN uint i8v_bits(i8v m) {
   for (int k = 0; k < 8; ++k) r |= m.s[k] ? (1u << k) : 0u;
   return r;
 }
+#endif
+#if !defined(SPMM_DEVICE) || defined(SPMM_X86_BITS)
 SPMM_FN uint bits_lowest(uint m) { return (uint)__builtin_ctz(m); }
 #endif
 
@@ -310,13 +311,13 @@ SPMM_FN int bvh8_closest(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL Bv
         tcull = (float)(tmax * SPMM_BOX_CULL_SCALE);
         continue;
       }
-      uint push_node = ch;
-      float push_t = tn[k];
       if (near_node == BVH_INVALID) {
         near_node = ch;
         near_t = tn[k];
         continue;
       }
+      uint push_node = ch; /* push the farther of this lane and the nearest so far */
+      float push_t = tn[k];
       if (tn[k] <= near_t) {
         push_node = near_node;
         push_t = near_t;
