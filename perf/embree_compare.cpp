@@ -17,8 +17,10 @@
 #include <sstream>
 #include <thread>
 
+#include "bench/scenes.h"
 #include "bvh/bvh.h"
 #include "bvh/bvh_stats.h"
+#include "cl/device.h"
 #include "perf_util.h"
 #include "scene/scene.h"
 
@@ -231,7 +233,23 @@ struct ClTracer {
   bool wide = false;
   static constexpr size_t kLocal = 64;
 
-  void init(const BvhData& b, const std::string& extra_opts = "") {
+  // A tracer of its own: context, program (trace.cl with extra_opts) and a copy of b. With
+  // share set (a kernel variant of the same BVH), share's context and BVH buffers instead, so
+  // that the two tracers read the same memory and differ only in their code (separate copies
+  // were placed differently in memory and biased A/A runs of the sphere's diffuse rays by up to
+  // 14%).
+  void init(const BvhData& b, const std::string& extra_opts = "", const ClTracer* share = nullptr) {
+    if (share) {
+      dev = share->dev;
+      device_name = share->device_name;
+      ctx = share->ctx;
+      q = share->q;
+      nodes = share->nodes;
+      tris = share->tris;
+      wide = share->wide;
+      build_program(extra_opts);
+      return;
+    }
     std::vector<cl::Platform> plats;
     cl::Platform::get(&plats);
     for (auto& p : plats) {
@@ -243,6 +261,17 @@ struct ClTracer {
     device_name = dev.getInfo<CL_DEVICE_NAME>();
     ctx = cl::Context(dev);
     q = cl::CommandQueue(ctx, dev);
+    build_program(extra_opts);
+    wide = b.layout == BvhLayout::Wide8;
+    nodes = wide ? cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
+                              b.nodes8.size() * sizeof(BvhNode8), const_cast<BvhNode8*>(b.nodes8.data()))
+                 : cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
+                              b.nodes.size() * sizeof(BvhNode2), const_cast<BvhNode2*>(b.nodes.data()));
+    tris = cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, b.device_tris_bytes(),
+                      const_cast<void*>(b.device_tris()));
+  }
+
+  void build_program(const std::string& extra_opts) {
     std::ifstream f(SPMMRT_SOURCE_DIR "/kernels/geom/trace.cl");
     std::stringstream ss;
     ss << f.rdbuf();
@@ -258,13 +287,6 @@ struct ClTracer {
     build_ms = perf::now_ms() - t0;
     std::string log = prog.getBuildInfo<CL_PROGRAM_BUILD_LOG>(dev);
     if (log.find_first_not_of(" \n\r\t") != std::string::npos) std::cerr << "kernels/geom/trace.cl build log:\n" << log << "\n";
-    wide = b.layout == BvhLayout::Wide8;
-    nodes = wide ? cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
-                              b.nodes8.size() * sizeof(BvhNode8), const_cast<BvhNode8*>(b.nodes8.data()))
-                 : cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
-                              b.nodes.size() * sizeof(BvhNode2), const_cast<BvhNode2*>(b.nodes.data()));
-    tris = cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, b.device_tris_bytes(),
-                      const_cast<void*>(b.device_tris()));
   }
 
   // One traced batch: the kernel with its buffers, launched once untimed when prepared (PoCL
@@ -331,7 +353,30 @@ struct ClTracer {
 struct View {
   glm::vec3 lo, hi, c;
   float radius;
+  // The square area light of the shadow rays (horizontal, side x side, centred at light):
+  // by default above the scene's bounds; with --scene-light the scene's own emitters.
+  glm::vec3 light;
+  float side;
 };
+
+// The bounds of the emissive triangles of a scene, as a horizontal square light 0.1% of the
+// scene's height below them (so that the shadow segments end in front of the lamp). False when
+// the scene has no emitter.
+bool scene_light(const Scene& s, View* f) {
+  glm::vec3 lo(INFINITY), hi(-INFINITY);
+  for (size_t t = 0; t < s.triangles.size(); ++t) {
+    const glm::vec3 e = s.materials.at(s.tri_material.at(t)).emission;
+    if (!(e.x > 0.f || e.y > 0.f || e.z > 0.f)) continue;
+    for (int k = 0; k < 3; ++k) {
+      lo = glm::min(lo, s.positions[s.triangles[t][k]]);
+      hi = glm::max(hi, s.positions[s.triangles[t][k]]);
+    }
+  }
+  if (!(lo.x <= hi.x)) return false;
+  f->light = glm::vec3(0.5f * (lo.x + hi.x), lo.y - 1e-3f * (f->hi.y - f->lo.y), 0.5f * (lo.z + hi.z));
+  f->side = std::min(hi.x - lo.x, hi.z - lo.z);
+  return true;
+}
 
 std::vector<float4> primary_rays(const View& f, int w, int h) {
   // Pinhole camera framing the bounding sphere from the front and slightly above (40 deg fov).
@@ -358,9 +403,9 @@ std::vector<float4> primary_rays(const View& f, int w, int h) {
 void secondary_rays(const perf::TriMesh& m, const View& f, const std::vector<float4>& prim_rays,
                     const Hits& ph, float ao_radius, std::vector<float4>* shadow,
                     std::vector<float4>* ao, std::vector<float4>* diffuse) {
-  // A square area light above the scene (side 0.4 x radius): one uniform point per shadow ray.
-  glm::vec3 light = f.c + glm::vec3(0.3f, 2.f, 0.2f) * f.radius;
-  const float side = 0.4f * f.radius;
+  // One uniform point of the square area light per shadow ray.
+  const glm::vec3 light = f.light;
+  const float side = f.side;
   std::mt19937 rng(1234);
   std::uniform_real_distribution<float> U(0.f, 1.f);
   for (size_t i = 0; i < ph.prim.size(); ++i) {
@@ -402,6 +447,9 @@ int main(int argc, char** argv) {
   CLI::App app{"spmmrt (PoCL) versus Embree 3: build and trace"};
   int bin_sample = BvhBuildOptions{}.bin_sample;
   std::string gltf;
+  int mesh_grid = 0;
+  bool use_scene_light = false;
+  std::string prefetch_mode = "auto";
   int nu = 1024, nv = 512, width = 512, height = 512, threads = 2, max_leaf = 4, merge_leaf = BvhBuildOptions{}.merge_leaf;
   std::string variant_opts;
   int build_reps = 3;
@@ -413,6 +461,19 @@ int main(int argc, char** argv) {
   bool host_ref = true, stats = false;
   int reps = 3;
   app.add_option("--gltf", gltf, "glTF scene (default: synthetic bumpy sphere)");
+  app.add_option("--mesh-grid", mesh_grid,
+                 "with --gltf: the benchmark suite's Figure-6(b) scene instead, the built-in Cornell box with this "
+                 "many copies of the glTF mesh on its floor (new vertices, no instancing; bunny-grid16 of "
+                 "spmmrt bench)")
+      ->check(CLI::Range(1, 256));
+  app.add_flag("--scene-light", use_scene_light,
+               "shadow rays to the scene's emissive triangles (their bounds as a square light just below them: the "
+               "ceiling lamp of a Cornell box) instead of a light above the scene's bounds, which in a closed room "
+               "is behind the ceiling");
+  app.add_option("--prefetch", prefetch_mode,
+                 "Wide8 tracers: prefetch pushed BVH children (-DSPMM_PREFETCH_NODES=1): auto = the device "
+                 "policy's rule for this scene's triangle count (the renderer's), on, off")
+      ->check(CLI::IsMember({"auto", "on", "off"}));
   app.add_option("--nu", nu, "synthetic sphere segments around");
   app.add_option("--nv", nv, "synthetic sphere rings");
   app.add_option("--width", width);
@@ -441,7 +502,23 @@ int main(int argc, char** argv) {
   app.add_option("--reps", reps, "timed repetitions per tracer and ray kind (best is reported)");
   CLI11_PARSE(app, argc, argv);
   try {
-    perf::TriMesh m = gltf.empty() ? perf::make_bumpy_sphere(nu, nv) : perf::load_gltf_triangles(gltf);
+    if (use_scene_light && gltf.empty()) throw InputError("--scene-light needs a scene with emitters (--gltf)");
+    perf::TriMesh m;
+    Scene scene;  // the glTF or benchmark scene, for --scene-light
+    if (mesh_grid > 0) {
+      if (gltf.empty()) throw InputError("--mesh-grid needs --gltf (the mesh to copy)");
+      scene = bench::cornell_mesh_grid(load_gltf(gltf, LoadOptions{false}), mesh_grid).scene;
+      m.name = "cornell_" + gltf.substr(gltf.find_last_of('/') + 1) + "_grid" + std::to_string(mesh_grid);
+      m.pos = scene.positions;
+      m.tri = scene.triangles;
+    } else if (!gltf.empty()) {
+      scene = load_gltf(gltf, LoadOptions{false});
+      m.name = gltf.substr(gltf.find_last_of('/') + 1);
+      m.pos = scene.positions;
+      m.tri = scene.triangles;
+    } else {
+      m = perf::make_bumpy_sphere(nu, nv);
+    }
     json out;
     out["scene"] = m.name;
     out["triangles"] = m.tri.size();
@@ -517,11 +594,33 @@ int main(int argc, char** argv) {
     f.hi = ours.bounds_max;
     f.c = 0.5f * (f.lo + f.hi);
     f.radius = 0.5f * glm::length(f.hi - f.lo);
+    f.light = f.c + glm::vec3(0.3f, 2.f, 0.2f) * f.radius;  // above the bounds, side 0.4 x radius
+    f.side = 0.4f * f.radius;
+    if (use_scene_light && !scene_light(scene, &f))
+      throw InputError("--scene-light: the scene has no emissive triangles");
+    out["shadow_light"] = {{"center", {f.light.x, f.light.y, f.light.z}}, {"side", f.side},
+                           {"from_scene", use_scene_light}};
 
     ClTracer cl, cl8, cl8v;
     cl.init(ours);
-    cl8.init(ours8);
-    if (variant) cl8v.init(variant_bvh ? ours8v : ours8, variant_opts);
+    // The Wide8 tracer compiled as the renderer would for this scene on this device (the
+    // device policy's traversal options). The variant gets these and its own options, unless
+    // its own set SPMM_PREFETCH_NODES (e.g. "-DSPMM_PREFETCH_NODES=0": the A/B of the prefetch).
+    clx::DeviceInfo di;
+    const cl_device_type dt = cl.dev.getInfo<CL_DEVICE_TYPE>();
+    di.type = (dt & CL_DEVICE_TYPE_GPU) ? "gpu" : (dt & CL_DEVICE_TYPE_ACCELERATOR) ? "accelerator" : "cpu";
+    clx::DevicePolicy pol = clx::policy_for(di);
+    pol.bvh_layout = "wide8";
+    const bool prefetch =
+        prefetch_mode == "auto" ? clx::prefetch_bvh_nodes(pol, m.tri.size()) : prefetch_mode == "on";
+    const std::string wide8_opts = prefetch ? "-DSPMM_PREFETCH_NODES=1" : "";
+    cl8.init(ours8, wide8_opts);
+    if (variant)
+      cl8v.init(variant_bvh ? ours8v : ours8,
+                variant_opts.find("SPMM_PREFETCH_NODES") != std::string::npos ? variant_opts
+                                                                               : wide8_opts + " " + variant_opts,
+                variant_bvh ? nullptr : &cl8);
+    out["wide8_opts"] = wide8_opts;
     out["opencl_device"] = cl.device_name;
     out["opencl_build_ms"] = cl.build_ms;
 
@@ -568,7 +667,11 @@ int main(int argc, char** argv) {
       double ems = 1e30, hms2 = 1e30, hms8 = 1e30;
       for (int rep = 0; rep < reps; ++rep) {  // interleaved, best of reps for each tracer
         ems = std::min(ems, embree_trace(emb, k.rays, k.occlusion, threads, &he));
-        for (size_t t = 0; t < jobs.size(); ++t) tracers[t].second->time_once(jobs[t]);
+        // Every other rep in reverse order, so that no tracer always follows the same one.
+        for (size_t i = 0; i < jobs.size(); ++i) {
+          const size_t t = rep % 2 ? jobs.size() - 1 - i : i;
+          tracers[t].second->time_once(jobs[t]);
+        }
         if (host_ref) {
           hms2 = std::min(hms2, host_trace(ours, k.rays, k.occlusion, threads, &hh2));
           hms8 = std::min(hms8, host_trace(ours8, k.rays, k.occlusion, threads, &hh8));

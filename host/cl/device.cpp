@@ -384,8 +384,13 @@ DevicePolicy policy_for(const DeviceInfo& d) {
     p.use_images = false;
     p.local_size = std::max<size_t>(1, std::min<size_t>(16, wg));
     p.max_pixels_per_launch = size_t(1) << 22;
+    p.prefetch_min_triangles = kCpuPrefetchMinTriangles;
   }
   return p;
+}
+
+bool prefetch_bvh_nodes(const DevicePolicy& p, size_t triangles) {
+  return p.bvh_layout == "wide8" && p.prefetch_min_triangles > 0 && triangles >= p.prefetch_min_triangles;
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -63,7 +63,17 @@ struct DevicePolicy {
   std::string bvh_layout = "bvh2"; // the traversal layout
   size_t max_pixels_per_launch = 0;  // one enqueue covers at most this many pixels (watchdogs)
   std::string pipeline = "mega";   // what --pipeline auto picks: "mega" or "wavefront"
+  // Wide8 traversal: prefetch each pushed BVH child (-DSPMM_PREFETCH_NODES=1) for scenes of at
+  // least this many triangles, whose trees outgrow the caches; 0 = never.
+  size_t prefetch_min_triangles = 0;
 };
+// The CPU policy's prefetch_min_triangles: at 1.0-1.1M triangles the prefetch took 7-12% off
+// the diffuse rays and 0-2% off the others, at 260-280k 4-10% off the diffuse rays and +-2% on
+// the others; at 70k and fewer (trees in the caches) it cost 0-5% (docs/PERFORMANCE.md).
+constexpr size_t kCpuPrefetchMinTriangles = size_t(1) << 18;
+// Whether the Wide8 traversal of a scene of this many triangles prefetches pushed children
+// under policy p: the renderer's rule (Variant::prefetch_nodes), also used by perf/.
+bool prefetch_bvh_nodes(const DevicePolicy& p, size_t triangles);
 DevicePolicy policy_for(const DeviceInfo&);
 
 constexpr size_t kStatusWords = 8;  // == STATUS_WORDS of kernels/common/types.h (static_assert)

@@ -45,6 +45,7 @@ Renderer::Renderer(clx::Context& ctx, Scene scene, RenderSettings settings, std:
                        " but only " + std::to_string(spmms_.size()) + " are bound");
   variant_ = derive_variant(scene_, settings_);
   variant_.wide_bvh = ctx_.policy().bvh_layout == "wide8";
+  variant_.prefetch_nodes = clx::prefetch_bvh_nodes(ctx_.policy(), scene_.triangles.size());
   if (variant_.spmm) {
     uint32_t stored = 0;
     for (const spmm::Material& m : spmms_) stored = std::max(stored, m.npca);

@@ -12,6 +12,7 @@ std::vector<std::string> Variant::defines() const {
       "-DHAS_AO=" + std::to_string(int(ao)),             "-DHAS_MIRROR=" + std::to_string(int(mirror)),
       "-DHAS_TEXTURES=" + std::to_string(int(textures)), "-DHAS_SPMM=" + std::to_string(int(spmm))};
   if (wide_bvh) d.push_back("-DSPMM_BVH_WIDE8=1");
+  if (wide_bvh && prefetch_nodes) d.push_back("-DSPMM_PREFETCH_NODES=1");
   if (spmm) {
     d.push_back("-DSPMM_RESIDUAL=" + std::to_string(int(residual)));
     d.push_back("-DSPMM_NPCA=" + std::to_string(residual ? npca : 0));
@@ -34,6 +35,7 @@ std::string Variant::key() const {
     k += m;
     if (!hoist) k += ".nohoist";
   }
+  if (wide_bvh && prefetch_nodes) k += ".pf";
   return k;
 }
 

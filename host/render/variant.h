@@ -23,6 +23,7 @@ struct Variant {
   int npca = 0;           // PCA terms compiled in (loop bound)
   bool images = false;    // SPMM tables as OpenCL images
   bool wide_bvh = false;  // 8-wide BVH nodes (CPU policy) instead of BVH2
+  bool prefetch_nodes = false;  // wide_bvh: prefetch pushed children (large scenes, CPU policy)
   uint32_t brdf_models = 0x7f;  // SPMM basis models compiled in (bit k = model id k)
   // Light-independent SPMM work (texel, cluster/function ids, PCA coefficients, view slots)
   // computed once per shading point (paper section 5.3). false recomputes it per light, the

@@ -30,3 +30,23 @@
 
 SPMM_TRACE_KERNELS(trace_, BvhNode2, BvhTri, bvh_closest, bvh_occluded)
 SPMM_TRACE_KERNELS(trace8_, BvhNode8, BvhTri4, bvh8_closest, bvh8_occluded)
+
+/* The Wide8 traversal's lane-mask helpers (bvh_wide.h) on every mask: work-item i builds the
+ * 0 / -1 lane masks whose lanes are the bits of i (8 lanes; 4 lanes from its low bits) and writes
+ * their bit masks and the lowest set bit; work-item 0 also writes which path this build takes
+ * (1: the x86 movmsk / tzcnt builtins, 0: the portable OR tree and clz). For the tests. */
+__kernel void trace8_lane_bits(__global const uint* masks, __global uint* out, uint n) {
+  uint i = get_global_id(0);
+  if (i >= n) return;
+  const uint m = masks[i];
+  const int8 l8 = -((int8)(m) >> (int8)(0, 1, 2, 3, 4, 5, 6, 7) & (int8)(1));
+  const int4 l4 = -((int4)(m) >> (int4)(0, 1, 2, 3) & (int4)(1));
+  out[4 * i] = i8v_bits(l8);
+  out[4 * i + 1] = i4_bits(l4);
+  out[4 * i + 2] = m != 0u ? bits_lowest(m) : 32u;
+#ifdef SPMM_X86_BITS
+  out[4 * i + 3] = 1u;
+#else
+  out[4 * i + 3] = 0u;
+#endif
+}

@@ -67,10 +67,12 @@ std::vector<float4> pack(const std::vector<Ray>& rays) {
 
 // A layout, and whether the kernels are built with -DSPMM_PORTABLE_BITS: the Wide8 traversal's
 // lane masks then take the OR-tree and clz path of GPU drivers instead of PoCL's movmsk / tzcnt
-// builtins, so that path is run in CI too.
+// builtins, so that path is run in CI too; and with -DSPMM_PREFETCH_NODES=1 (the CPU policy's
+// traversal for large scenes), which must not change a hit.
 struct PoclCase {
   spmmrt::BvhLayout layout;
   bool portable_bits;
+  bool prefetch = false;
 };
 
 class BvhPocl : public ::testing::TestWithParam<PoclCase> {};
@@ -80,7 +82,9 @@ TEST_P(BvhPocl, DeviceTraversalMatchesBruteForce) {
   const std::string pre = wide ? "trace8_" : "trace_";
   Cl c;
   std::string why;
-  ASSERT_TRUE(make_cl(&c, &why, GetParam().portable_bits ? "-DSPMM_PORTABLE_BITS" : "")) << why;
+  const std::string cl_opts = std::string(GetParam().portable_bits ? "-DSPMM_PORTABLE_BITS " : "") +
+                           (GetParam().prefetch ? "-DSPMM_PREFETCH_NODES=1" : "");
+  ASSERT_TRUE(make_cl(&c, &why, cl_opts.c_str())) << why;
   std::mt19937 rng(21);
   Mesh m = make_soup(1500, rng, 1.f, 0.2f);
   append(m, make_uv_sphere(40, 20, 0.6f));
@@ -156,8 +160,68 @@ TEST_P(BvhPocl, DeviceTraversalMatchesBruteForce) {
 INSTANTIATE_TEST_SUITE_P(Layouts, BvhPocl,
                          ::testing::Values(PoclCase{spmmrt::BvhLayout::Bvh2, false},
                                            PoclCase{spmmrt::BvhLayout::Wide8, false},
-                                           PoclCase{spmmrt::BvhLayout::Wide8, true}),
+                                           PoclCase{spmmrt::BvhLayout::Wide8, true},
+                                           PoclCase{spmmrt::BvhLayout::Wide8, false, true}),
                          [](const ::testing::TestParamInfo<PoclCase>& i) {
                            if (i.param.layout == spmmrt::BvhLayout::Bvh2) return std::string("Bvh2");
+                           if (i.param.prefetch) return std::string("Wide8Prefetch");
                            return std::string(i.param.portable_bits ? "Wide8PortableBits" : "Wide8");
+                         });
+
+// The lane-mask helpers of the Wide8 traversal against plain bit arithmetic, on all 256 masks
+// of 8 lanes (and their low 4 lanes) plus single high bits for the lowest-bit scan, in both
+// builds. And the path taken: on PoCL for an x86-64 CPU with AVX (the CI device), the default
+// build must take the movmsk / tzcnt builtins (SPMM_X86_BITS), so that a PoCL without them
+// shows here instead of only as slower traversal; -DSPMM_PORTABLE_BITS must not.
+class BvhPoclBits : public ::testing::TestWithParam<bool> {};
+
+TEST_P(BvhPoclBits, LaneMasksMatchBitArithmeticAndPathIsTheExpectedOne) {
+  const bool portable = GetParam();
+  Cl c;
+  std::string why;
+  ASSERT_TRUE(make_cl(&c, &why, portable ? "-DSPMM_PORTABLE_BITS" : "")) << why;
+  std::vector<cl_uint> masks;
+  for (cl_uint m = 0; m < 256; ++m) masks.push_back(m);
+  for (int b = 8; b < 32; ++b) masks.push_back(cl_uint(1) << b | cl_uint(1) << 31);
+  const cl_uint n = cl_uint(masks.size());
+  cl::Buffer dm(c.ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, n * sizeof(cl_uint), masks.data());
+  cl::Buffer dout(c.ctx, CL_MEM_WRITE_ONLY, 4 * n * sizeof(cl_uint));
+  cl::Kernel k(c.prog, "trace8_lane_bits");
+  k.setArg(0, dm);
+  k.setArg(1, dout);
+  k.setArg(2, n);
+  c.q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(n), cl::NullRange);
+  std::vector<cl_uint> out(4 * n);
+  c.q.enqueueReadBuffer(dout, CL_TRUE, 0, out.size() * sizeof(cl_uint), out.data());
+  for (cl_uint i = 0; i < n; ++i) {
+    const cl_uint m = masks[i];
+    cl_uint lowest = 32;
+    for (cl_uint b = 0; b < 32; ++b)
+      if (m >> b & 1u) {
+        lowest = b;
+        break;
+      }
+    EXPECT_EQ(out[4 * i], m & 0xffu) << "i8v_bits of mask " << m;
+    EXPECT_EQ(out[4 * i + 1], m & 0xfu) << "i4_bits of mask " << m;
+    EXPECT_EQ(out[4 * i + 2], lowest) << "bits_lowest of " << m;
+    EXPECT_EQ(out[4 * i + 3], out[3]) << "one path per build";
+  }
+  const std::string platform = cl::Platform(c.dev.getInfo<CL_DEVICE_PLATFORM>()).getInfo<CL_PLATFORM_NAME>();
+  bool x86_avx = false;
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+  x86_avx = __builtin_cpu_supports("avx");
+#endif
+  const bool pocl_cpu = platform.find("Portable Computing Language") != std::string::npos &&
+                        (c.dev.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU) != 0;
+  if (portable) {
+    EXPECT_EQ(out[3], 0u) << "-DSPMM_PORTABLE_BITS must force the OR tree";
+  } else if (pocl_cpu && x86_avx) {
+    EXPECT_EQ(out[3], 1u) << "PoCL on this x86-64 AVX host should compile the movmsk / tzcnt builtins (SPMM_X86_BITS); "
+                             "the kernels would run the slower portable path";
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Builds, BvhPoclBits, ::testing::Values(false, true),
+                         [](const ::testing::TestParamInfo<bool>& i) {
+                           return std::string(i.param ? "PortableBits" : "Default");
                          });

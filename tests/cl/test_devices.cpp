@@ -107,6 +107,15 @@ TEST(Devices, PolicyIsData) {
   gpu.max_work_group_size = 32;
   EXPECT_FALSE(policy_for(gpu).use_images);
   EXPECT_EQ(policy_for(gpu).local_size, 32u);
+  // Prefetching pushed BVH children: CPUs for large scenes only, GPUs (BVH2) never.
+  EXPECT_EQ(pc.prefetch_min_triangles, kCpuPrefetchMinTriangles);
+  EXPECT_EQ(pg.prefetch_min_triangles, 0u);
+  EXPECT_FALSE(prefetch_bvh_nodes(pc, kCpuPrefetchMinTriangles - 1));
+  EXPECT_TRUE(prefetch_bvh_nodes(pc, kCpuPrefetchMinTriangles));
+  EXPECT_FALSE(prefetch_bvh_nodes(pg, size_t(1) << 30));
+  DevicePolicy bvh2 = pc;
+  bvh2.bvh_layout = "bvh2";  // the prefetch is in the Wide8 traversal only
+  EXPECT_FALSE(prefetch_bvh_nodes(bvh2, size_t(1) << 30));
 }
 
 TEST(Devices, SelectByIndexTypeAndName) {

@@ -143,6 +143,39 @@ TEST(RenderRules, EveryKernelVariantCompilesAndRuns) {
   EXPECT_EQ(ran, 32);
 }
 
+TEST(RenderRules, PrefetchVariantRendersTheSameImageInBothPipelines) {
+  // The CPU policy prefetches pushed BVH children for large scenes (prefetch_min_triangles);
+  // here the threshold is lowered so that the Cornell box gets that variant. A prefetch changes
+  // no result: the images are identical, in the megakernel and the wavefront pipeline.
+  clx::DevicePolicy saved = ctx().policy();
+  clx::DevicePolicy p = saved;
+  p.bvh_layout = "wide8";
+  for (const char* pipeline : {"mega", "wavefront"}) {
+    RenderSettings rs = small(32, 32);
+    rs.seed = 5;
+    rs.ao = true;
+    rs.pipeline = pipeline;
+    p.prefetch_min_triangles = 0;
+    ctx().set_policy(p);
+    Renderer off(ctx(), builtin_cornell_box(), rs);
+    p.prefetch_min_triangles = 1;
+    ctx().set_policy(p);
+    Renderer on(ctx(), builtin_cornell_box(), rs);
+    ctx().set_policy(saved);
+    EXPECT_FALSE(off.variant().prefetch_nodes);
+    ASSERT_TRUE(on.variant().prefetch_nodes);
+    EXPECT_EQ(on.variant().key(), off.variant().key() + ".pf");
+    EXPECT_STREQ(on.pipeline_name(), pipeline);
+    for (int f = 0; f < 3; ++f) off.render_frame(), on.render_frame();
+    Image a = off.resolve(), b = on.resolve();
+    ASSERT_EQ(a.pixels.size(), b.pixels.size());
+    size_t differ = 0;
+    for (size_t i = 0; i < a.pixels.size(); ++i) differ += a.pixels[i] != b.pixels[i];
+    EXPECT_EQ(differ, 0u) << pipeline;
+    EXPECT_GT(mean(b), 0.0);
+  }
+}
+
 TEST(RenderRules, BothBvhLayoutsRenderTheSameImage) {
   // The CPU policy traverses the 8-wide BVH; GPUs get BVH2. Both are compiled and run here.
   clx::DevicePolicy saved = ctx().policy();
