@@ -256,28 +256,6 @@ SPMM_FN void bvh8_prefetch(const SPMM_GLOBAL BvhNode8* nodes, uint i) {
 #endif
 }
 
-/* The nearest hit inner child of a node among its lanes visited so far (*near_node BVH_INVALID:
- * none yet), updated with inner child ch at entry distance t: the nearer of the two (the later
- * lane on ties) becomes the nearest and the other is returned, to be pushed, with its distance
- * in *push_t; BVH_INVALID (nothing to push) for the node's first inner child. Both traversals
- * visit the nearest next, so the subtree most likely to end the ray comes first. */
-SPMM_FN uint bvh8_near_child(uint ch, float t, uint* near_node, float* near_t, float* push_t) {
-  if (*near_node == BVH_INVALID) {
-    *near_node = ch;
-    *near_t = t;
-    return BVH_INVALID;
-  }
-  if (t <= *near_t) {
-    const uint farther = *near_node;
-    *push_t = *near_t;
-    *near_node = ch;
-    *near_t = t;
-    return farther;
-  }
-  *push_t = t;
-  return ch;
-}
-
 /* Per-ray data of the wide box test (float, as the node data). */
 typedef struct Ray8Pre {
   float ox, oy, oz, ix, iy, iz;
@@ -358,9 +336,19 @@ SPMM_FN int bvh8_closest(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL Bv
         tcull = (float)(tmax * SPMM_BOX_CULL_SCALE);
         continue;
       }
-      float push_t = 0.0f;
-      const uint push_node = bvh8_near_child(ch, tn[k], &near_node, &near_t, &push_t);
-      if (push_node == BVH_INVALID) continue;
+      if (near_node == BVH_INVALID) {
+        near_node = ch;
+        near_t = tn[k];
+        continue;
+      }
+      uint push_node = ch; /* push the farther of this lane and the nearest so far */
+      float push_t = tn[k];
+      if (tn[k] <= near_t) {
+        push_node = near_node;
+        push_t = near_t;
+        near_node = ch;
+        near_t = tn[k];
+      }
       bvh8_prefetch(nodes, push_node);
       if (sp < BVH8_STACK_SIZE) {
         st_node[sp] = push_node;
@@ -391,11 +379,11 @@ SPMM_FN int bvh8_closest(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL Bv
                             flags, hit);
 }
 
-/* Any hit in (tmin, tmax), same contract as bvh_occluded. The hit lanes in lane order, as in
- * bvh8_closest: leaves tested at once, the nearest inner lane visited next (which finds the
- * occluder of a shadow ray in fewer node visits: 1.02-1.21x on the sphere's shadow rays in
- * same-process A/B runs, docs/PERFORMANCE.md) and the others pushed. No distances are kept on
- * the stack: any hit ends the ray, so there is nothing to cull against. */
+/* Any hit in (tmin, tmax), same contract as bvh_occluded. No sorting: occlusion only needs some
+ * hit, so the hit lanes are taken in lane order (leaves tested at once, inner lanes pushed), as
+ * Embree does. (Visiting the nearest inner lane first, as bvh8_closest does, was 2-8% faster on
+ * the sphere's and Spot's shadow rays but 8-40% slower on the Cornell box's, whose occluders are
+ * far walls, and no faster on AO rays: docs/PERFORMANCE.md.) */
 SPMM_FN int bvh8_occluded(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL BvhTri4* tris,
                           Ray ray) {
   if (!bvh_ray_traceable(ray)) return 0;
@@ -409,12 +397,8 @@ SPMM_FN int bvh8_occluded(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL B
   uint node = 0u;
   for (;;) {
     const SPMM_GLOBAL BvhNode8* n = nodes + node;
-    float tn[8];
-    f8v tnv;
-    uint m = bvh8_node_hits(n, &p, tmin, tcull, &tnv);
-    f8v_store(tnv, tn);
-    uint near_node = BVH_INVALID;
-    float near_t = 0.0f;
+    f8v tn;
+    uint m = bvh8_node_hits(n, &p, tmin, tcull, &tn);
     while (m != 0u) {
       const uint k = bits_lowest(m);
       m &= m - 1u;
@@ -424,19 +408,12 @@ SPMM_FN int bvh8_occluded(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL B
         if (bvh8_leaf_any(tris, ch, cnt, &sh, ray.o, ray.tmin, ray.tmax)) return flags | 1;
         continue;
       }
-      float push_t = 0.0f;
-      const uint push_node = bvh8_near_child(ch, tn[k], &near_node, &near_t, &push_t);
-      if (push_node == BVH_INVALID) continue;
-      bvh8_prefetch(nodes, push_node);
+      bvh8_prefetch(nodes, ch);
       if (sp < BVH8_STACK_SIZE) {
-        stack[sp++] = push_node;
+        stack[sp++] = ch;
       } else {
         flags |= BVH_STACK_OVERFLOW;
       }
-    }
-    if (near_node != BVH_INVALID) {
-      node = near_node;
-      continue;
     }
     if (sp == 0) break;
     node = stack[--sp];
