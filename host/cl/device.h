@@ -67,9 +67,10 @@ struct DevicePolicy {
   // least this many triangles, whose trees outgrow the caches; 0 = never.
   size_t prefetch_min_triangles = 0;
 };
-// The CPU policy's prefetch_min_triangles: at 1.0-1.1M triangles the prefetch took 7-12% off
-// the diffuse rays and 0-2% off the others, at 260-280k 4-10% off the diffuse rays and +-2% on
-// the others; at 70k and fewer (trees in the caches) it cost 0-5% (docs/PERFORMANCE.md).
+// The CPU policy's prefetch_min_triangles (2^18): at 1.0-1.1M triangles the prefetch raised the
+// diffuse rays' rate by 6-10% and the others' by 1-5%, at 260-280k the diffuse rays' by 4-10%
+// (the others within +-2%); at 70k and fewer (trees in the caches) it cost about 2%
+// (same-process A/B, docs/PERFORMANCE.md).
 constexpr size_t kCpuPrefetchMinTriangles = size_t(1) << 18;
 // Whether the Wide8 traversal of a scene of this many triangles prefetches pushed children
 // under policy p: the renderer's rule (Variant::prefetch_nodes), also used by perf/.

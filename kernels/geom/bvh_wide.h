@@ -233,11 +233,11 @@ SPMM_FN int bvh8_leaf_any(const SPMM_GLOBAL BvhTri4* blocks, uint first, uint co
 
 /* Software prefetch of a pushed child's four cache lines (Embree prefetches every child it
  * keeps, NodeRef::prefetch). Compiled in with -DSPMM_PREFETCH_NODES=1, which the CPU policy
- * passes for scenes of at least DevicePolicy::prefetch_min_triangles: for trees far larger than
- * the caches (1.0-1.1M triangles) it took 7-12% off the diffuse rays' time and 0-2% off the
- * others; for trees that fit (70k triangles and fewer) the extra instructions cost 0-5%
- * (same-process A/B, docs/PERFORMANCE.md). Only clang-based compilers (PoCL) have the builtin;
- * elsewhere, and in host builds, it is a no-op. */
+ * passes for scenes of at least DevicePolicy::prefetch_min_triangles. For trees far larger than
+ * the caches (1.0-1.1M triangles) it raised the diffuse rays' rate by 6-10%, primary 2-5%,
+ * shadow about 3% and AO about 1%; for trees that fit (70k triangles and fewer) the extra
+ * instructions cost about 2% (same-process A/B, docs/PERFORMANCE.md). Only clang-based
+ * compilers (PoCL) have the builtin; elsewhere, and in host builds, it is a no-op. */
 #ifndef SPMM_PREFETCH_NODES
 #define SPMM_PREFETCH_NODES 0
 #endif
@@ -383,7 +383,8 @@ SPMM_FN int bvh8_closest(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL Bv
  * hit, so the hit lanes are taken in lane order (leaves tested at once, inner lanes pushed), as
  * Embree does. (Visiting the nearest inner lane first, as bvh8_closest does, was 2-8% faster on
  * the sphere's and Spot's shadow rays but 8-40% slower on the Cornell box's, whose occluders are
- * far walls, and no faster on AO rays: docs/PERFORMANCE.md.) */
+ * far walls, and no faster on AO rays: docs/PERFORMANCE.md.) Pushed children are prefetched
+ * as in bvh8_closest (large scenes: shadow and AO rays 1-4% faster). */
 SPMM_FN int bvh8_occluded(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL BvhTri4* tris,
                           Ray ray) {
   if (!bvh_ray_traceable(ray)) return 0;
