@@ -508,14 +508,10 @@ int main(int argc, char** argv) {
     if (mesh_grid > 0) {
       if (gltf.empty()) throw InputError("--mesh-grid needs --gltf (the mesh to copy)");
       scene = bench::cornell_mesh_grid(load_gltf(gltf, LoadOptions{false}), mesh_grid).scene;
-      m.name = "cornell_" + gltf.substr(gltf.find_last_of('/') + 1) + "_grid" + std::to_string(mesh_grid);
-      m.pos = scene.positions;
-      m.tri = scene.triangles;
+      m = perf::tri_mesh_of(scene, "cornell_" + perf::file_name(gltf) + "_grid" + std::to_string(mesh_grid));
     } else if (!gltf.empty()) {
       scene = load_gltf(gltf, LoadOptions{false});
-      m.name = gltf.substr(gltf.find_last_of('/') + 1);
-      m.pos = scene.positions;
-      m.tri = scene.triangles;
+      m = perf::tri_mesh_of(scene, perf::file_name(gltf));
     } else {
       m = perf::make_bumpy_sphere(nu, nv);
     }

@@ -15,14 +15,19 @@ double now_ms() {
 }
 
 
+std::string file_name(const std::string& path) { return path.substr(path.find_last_of('/') + 1); }
+
+TriMesh tri_mesh_of(const Scene& scene, std::string name) {
+  TriMesh out;
+  out.name = std::move(name);
+  out.pos = scene.positions;
+  out.tri = scene.triangles;
+  return out;
+}
+
 TriMesh load_gltf_triangles(const std::string& path) {
   // The product's loader (host/scene): same validation, transforms and primitive modes.
-  Scene scene = load_gltf(path, LoadOptions{false});
-  TriMesh out;
-  out.name = path.substr(path.find_last_of('/') + 1);
-  out.pos = std::move(scene.positions);
-  out.tri = std::move(scene.triangles);
-  return out;
+  return tri_mesh_of(load_gltf(path, LoadOptions{false}), file_name(path));
 }
 
 TriMesh make_bumpy_sphere(int nu, int nv) {

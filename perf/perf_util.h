@@ -10,6 +10,10 @@
 
 #include "compat/compat.h"
 
+namespace spmmrt {
+struct Scene;
+}
+
 namespace spmmrt::perf {
 
 struct TriMesh {
@@ -18,8 +22,14 @@ struct TriMesh {
   std::vector<glm::uvec3> tri;
 };
 
-// All triangle primitives of a glTF file, in world space (node transforms applied).
-// Throws spmmrt::InputError on failure.
+// The last component of a path (the name a benchmark reports for a scene file).
+std::string file_name(const std::string& path);
+
+// A loaded scene's triangles (world space) as a benchmark mesh of this name.
+TriMesh tri_mesh_of(const Scene& scene, std::string name);
+
+// All triangle primitives of a glTF file, in world space (node transforms applied), named by
+// its file name. Throws spmmrt::InputError on failure.
 TriMesh load_gltf_triangles(const std::string& path);
 
 // Bumpy sphere on a ground quad: a UV sphere with nu x nv segments whose radius is modulated by
