@@ -341,14 +341,16 @@ SPMM_FN int bvh8_closest(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL Bv
         near_t = tn[k];
         continue;
       }
-      uint push_node = ch; /* push the farther of this lane and the nearest so far */
-      float push_t = tn[k];
-      if (tn[k] <= near_t) {
-        push_node = near_node;
-        push_t = near_t;
-        near_node = ch;
-        near_t = tn[k];
-      }
+      /* Push the farther of this lane and the nearest so far, with selects rather than a
+       * branch: the comparison is as unpredictable as the ray, and the branch-free form made
+       * primary rays 3-7% faster (13 of 14 runs) and diffuse rays 0-11% (session 10, same-process
+       * A/B, docs/PERFORMANCE.md). */
+      const float tk = tn[k];
+      const int closer = tk <= near_t;
+      const uint push_node = closer ? near_node : ch;
+      const float push_t = closer ? near_t : tk;
+      near_node = closer ? ch : near_node;
+      near_t = closer ? tk : near_t;
       bvh8_prefetch(nodes, push_node);
       if (sp < BVH8_STACK_SIZE) {
         st_node[sp] = push_node;
