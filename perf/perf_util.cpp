@@ -17,11 +17,11 @@ double now_ms() {
 
 std::string file_name(const std::string& path) { return path.substr(path.find_last_of('/') + 1); }
 
-TriMesh tri_mesh_of(const Scene& scene, std::string name) {
+TriMesh tri_mesh_of(Scene scene, std::string name) {
   TriMesh out;
   out.name = std::move(name);
-  out.pos = scene.positions;
-  out.tri = scene.triangles;
+  out.pos = std::move(scene.positions);
+  out.tri = std::move(scene.triangles);
   return out;
 }
 

@@ -25,8 +25,9 @@ struct TriMesh {
 // The last component of a path (the name a benchmark reports for a scene file).
 std::string file_name(const std::string& path);
 
-// A loaded scene's triangles (world space) as a benchmark mesh of this name.
-TriMesh tri_mesh_of(const Scene& scene, std::string name);
+// A loaded scene's triangles (world space) as a benchmark mesh of this name (moved out of the
+// scene: pass a copy to keep it).
+TriMesh tri_mesh_of(Scene scene, std::string name);
 
 // All triangle primitives of a glTF file, in world space (node transforms applied), named by
 // its file name. Throws spmmrt::InputError on failure.
