@@ -222,6 +222,18 @@ double host_trace(const BvhData& b, const std::vector<float4>& rays, bool occlus
 
 // ---- OpenCL -------------------------------------------------------------------------------
 
+// The first device of the first platform that has one (the tracers' device).
+cl::Device first_device() {
+  std::vector<cl::Platform> plats;
+  cl::Platform::get(&plats);
+  for (auto& p : plats) {
+    std::vector<cl::Device> devs;
+    try { p.getDevices(CL_DEVICE_TYPE_ALL, &devs); } catch (const cl::Error&) { continue; }
+    if (!devs.empty()) return devs[0];
+  }
+  throw std::runtime_error("no OpenCL device");
+}
+
 struct ClTracer {
   cl::Context ctx;
   cl::Device dev;
@@ -231,7 +243,9 @@ struct ClTracer {
   std::string device_name;
   double build_ms = 0;
   bool wide = false;
-  static constexpr size_t kLocal = 64;
+  // Launch shape: work-group size and rays per work-item (trace.cl's SPMM_RAYS_PER_ITEM), the
+  // device policy's trace_local_size and trace_items_per_work_item unless set otherwise before init.
+  size_t local = 64, per_item = 1;
 
   // A tracer of its own: context, program (trace.cl with extra_opts) and a copy of b. With
   // share set (a kernel variant of the same BVH), share's context and BVH buffers instead, so
@@ -250,14 +264,7 @@ struct ClTracer {
       build_program(extra_opts);
       return;
     }
-    std::vector<cl::Platform> plats;
-    cl::Platform::get(&plats);
-    for (auto& p : plats) {
-      std::vector<cl::Device> devs;
-      try { p.getDevices(CL_DEVICE_TYPE_ALL, &devs); } catch (const cl::Error&) { continue; }
-      if (!devs.empty()) { dev = devs[0]; break; }
-    }
-    if (!dev()) throw std::runtime_error("no OpenCL device");
+    dev = first_device();
     device_name = dev.getInfo<CL_DEVICE_NAME>();
     ctx = cl::Context(dev);
     q = cl::CommandQueue(ctx, dev);
@@ -276,7 +283,8 @@ struct ClTracer {
     std::stringstream ss;
     ss << f.rdbuf();
     prog = cl::Program(ctx, ss.str());
-    std::string opts = "-cl-std=CL1.2 -I " SPMMRT_SOURCE_DIR "/kernels " + extra_opts;
+    std::string opts = "-cl-std=CL1.2 -I " SPMMRT_SOURCE_DIR "/kernels -DSPMM_RAYS_PER_ITEM=" +
+                       std::to_string(per_item) + "u " + extra_opts;
     double t0 = perf::now_ms();
     try {
       prog.build({dev}, opts.c_str());
@@ -314,14 +322,15 @@ struct ClTracer {
     j.k.setArg(a++, nodes); j.k.setArg(a++, tris); j.k.setArg(a++, j.rb);
     if (!occlusion) j.k.setArg(a++, j.out);
     j.k.setArg(a++, occlusion ? j.out : j.flags); j.k.setArg(a++, j.n);
-    j.global = (j.n + kLocal - 1) / kLocal * kLocal;
-    q.enqueueNDRangeKernel(j.k, cl::NullRange, cl::NDRange(j.global), cl::NDRange(kLocal));
+    const size_t items = (size_t(j.n) + per_item - 1) / per_item;
+    j.global = (items + local - 1) / local * local;
+    q.enqueueNDRangeKernel(j.k, cl::NullRange, cl::NDRange(j.global), cl::NDRange(local));
     q.finish();
     return j;
   }
   void time_once(Job& j) {
     double t0 = perf::now_ms();
-    q.enqueueNDRangeKernel(j.k, cl::NullRange, cl::NDRange(j.global), cl::NDRange(kLocal));
+    q.enqueueNDRangeKernel(j.k, cl::NullRange, cl::NDRange(j.global), cl::NDRange(local));
     q.finish();
     j.best_ms = std::min(j.best_ms, perf::now_ms() - t0);
   }
@@ -452,6 +461,7 @@ int main(int argc, char** argv) {
   std::string prefetch_mode = "auto";
   int nu = 1024, nv = 512, width = 512, height = 512, threads = 2, max_leaf = 4, merge_leaf = BvhBuildOptions{}.merge_leaf;
   std::string variant_opts;
+  std::vector<size_t> variant_launch;
   int build_reps = 3;
   int variant_merge_leaf = -1, sah_block = 0, variant_sah_block = -1;
   double merge_ratio = BvhBuildOptions{}.merge_ratio, variant_merge_ratio = -1;
@@ -483,6 +493,12 @@ int main(int argc, char** argv) {
   app.add_option("--variant-opts", variant_opts,
                  "also trace the Wide8 BVH with trace.cl built with these extra options (A/B of a kernel variant, "
                  "reported as pocl_wide8_variant)");
+  app.add_option("--variant-launch", variant_launch,
+                 "also trace the Wide8 BVH with this launch shape: work-group size and rays per work-item "
+                 "(e.g. 64,1; the base tracers take the device policy's, reported as trace_launch)")
+      ->expected(2)
+      ->delimiter(',')
+      ->check(CLI::PositiveNumber);
   app.add_option("--variant-merge-leaf", variant_merge_leaf,
                  "also trace a Wide8 BVH built with this merge_leaf (reported as pocl_wide8_variant)");
   app.add_option("--merge-ratio", merge_ratio, "Wide8: merge only where count <= ratio x subtree SAH cost");
@@ -544,7 +560,7 @@ int main(int argc, char** argv) {
       rtcReleaseScene(again.scene);
     }
     const bool variant_bvh = variant_merge_leaf >= 0 || variant_merge_ratio >= 0 || variant_sah_block >= 0;
-    const bool variant = !variant_opts.empty() || variant_bvh;
+    const bool variant = !variant_opts.empty() || variant_bvh || !variant_launch.empty();
     BvhData ours8v;
     if (variant_bvh) {
       if (variant_merge_leaf >= 0) bo.merge_leaf = variant_merge_leaf;
@@ -598,15 +614,30 @@ int main(int argc, char** argv) {
                            {"from_scene", use_scene_light}};
 
     ClTracer cl, cl8, cl8v;
-    cl.init(ours);
-    // The Wide8 tracer compiled as the renderer would for this scene on this device (the
-    // device policy's traversal options). The variant gets these and its own options, unless
-    // its own set SPMM_PREFETCH_NODES (e.g. "-DSPMM_PREFETCH_NODES=0": the A/B of the prefetch).
+    // The tracers launched and compiled as the device policy says for this device: its launch
+    // shape for the trace kernels and, for Wide8, its traversal options for this scene. The
+    // variant gets these and its own options, unless its own set SPMM_PREFETCH_NODES (e.g.
+    // "-DSPMM_PREFETCH_NODES=0": the A/B of the prefetch), and --variant-launch's shape.
     clx::DeviceInfo di;
-    const cl_device_type dt = cl.dev.getInfo<CL_DEVICE_TYPE>();
-    di.type = (dt & CL_DEVICE_TYPE_GPU) ? "gpu" : (dt & CL_DEVICE_TYPE_ACCELERATOR) ? "accelerator" : "cpu";
+    {
+      const cl::Device d = first_device();
+      const cl_device_type dt = d.getInfo<CL_DEVICE_TYPE>();
+      di.type = (dt & CL_DEVICE_TYPE_GPU) ? "gpu" : (dt & CL_DEVICE_TYPE_ACCELERATOR) ? "accelerator" : "cpu";
+      di.max_work_group_size = d.getInfo<CL_DEVICE_MAX_WORK_GROUP_SIZE>();
+    }
     clx::DevicePolicy pol = clx::policy_for(di);
     pol.bvh_layout = "wide8";
+    for (ClTracer* t : {&cl, &cl8, &cl8v}) {
+      t->local = pol.trace_local_size;
+      t->per_item = pol.trace_items_per_work_item;
+    }
+    if (!variant_launch.empty()) {
+      cl8v.local = variant_launch[0];
+      cl8v.per_item = variant_launch[1];
+    }
+    out["trace_launch"] = {{"local_size", cl8.local}, {"rays_per_item", cl8.per_item}};
+    if (variant) out["variant_launch"] = {{"local_size", cl8v.local}, {"rays_per_item", cl8v.per_item}};
+    cl.init(ours);
     const bool prefetch =
         prefetch_mode == "auto" ? clx::prefetch_bvh_nodes(pol, m.tri.size()) : prefetch_mode == "on";
     const std::string wide8_opts = prefetch ? "-DSPMM_PREFETCH_NODES=1" : "";

@@ -1,8 +1,14 @@
 // Render benchmark: the built-in scene (with and without its SPMM materials) and the shared
 // scenes, printed as JSON: ms per frame (median after one warm-up frame), Mrays/s per ray
 // kind, device time per stage. No targets here; docs/PERFORMANCE.md records the figures.
-//   render_bench [--frames N] [--res WxH] [--shared DIR] [--device D]
+//   render_bench [--frames N] [--res WxH] [--shared DIR] [--device D] [--variant-launch L,N]
+// --variant-launch: a second renderer per scene whose traversal kernels take this launch shape
+// (DevicePolicy::trace_local_size L, trace_items_per_work_item N), frames alternated with the
+// base renderer's in one process (the same-process A/B of docs/PERFORMANCE.md); reported as
+// variant_ms_per_frame_median and variant_over_base (device stage times are then left out:
+// both renderers' launches share the context's stage clock).
 #include <algorithm>
+#include <memory>
 #include <cstdio>
 #include <cstring>
 #include <iostream>
@@ -20,14 +26,17 @@ using namespace spmmrt;
 int main(int argc, char** argv) {
   int frames = 20, w = 512, h = 512;
   std::string shared = SPMMRT_SHARED_SCENES, device = "";
+  size_t vlocal = 0, vitems = 0;
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     if (a == "--frames" && i + 1 < argc) frames = std::max(1, std::atoi(argv[++i]));
     else if (a == "--res" && i + 1 < argc) std::sscanf(argv[++i], "%dx%d", &w, &h);
     else if (a == "--shared" && i + 1 < argc) shared = argv[++i];
     else if (a == "--device" && i + 1 < argc) device = argv[++i];
+    else if (a == "--variant-launch" && i + 1 < argc && std::sscanf(argv[++i], "%zu,%zu", &vlocal, &vitems) == 2 &&
+             vlocal > 0 && vitems > 0) continue;
     else {
-      std::cerr << "usage: render_bench [--frames N] [--res WxH] [--shared DIR] [--device D]\n";
+      std::cerr << "usage: render_bench [--frames N] [--res WxH] [--shared DIR] [--device D] [--variant-launch L,N]\n";
       return 1;
     }
   }
@@ -58,11 +67,27 @@ int main(int argc, char** argv) {
       rs.width = w;
       rs.height = h;
       rs.all_features = c.all_features;
+      std::unique_ptr<Renderer> rv;  // --variant-launch
+      if (vitems) {
+        const clx::DevicePolicy saved = ctx->policy();
+        clx::DevicePolicy p = saved;
+        p.trace_local_size = vlocal;
+        p.trace_items_per_work_item = vitems;
+        ctx->set_policy(p);
+        rv = std::make_unique<Renderer>(*ctx, scene, rs, spmms);
+        ctx->set_policy(saved);
+        rv->render_frame(true);
+        rv->reset();
+      }
       Renderer r(*ctx, scene, rs, std::move(spmms));
       r.render_frame(true);  // warm-up: first launch of this shape
       r.reset();
       ctx->reset_stage_times();
-      for (int f = 0; f < frames; ++f) r.render_frame(true);
+      for (int f = 0; f < frames; ++f) {
+        if (rv && f % 2) rv->render_frame(true);  // the variant first every other frame
+        r.render_frame(true);
+        if (rv && !(f % 2)) rv->render_frame(true);
+      }
       nlohmann::json j = nlohmann::json::parse(stats_json(r, 0.0));
       nlohmann::json row;
       row["scene"] = c.name;
@@ -71,7 +96,15 @@ int main(int argc, char** argv) {
       row["ms_per_frame_median"] = j["ms_per_frame_median"];
       row["fps"] = 1000.0 / j["ms_per_frame_median"].get<double>();
       row["mrays_per_s"] = j["mrays_per_s"];
-      row["device_ms_per_stage"] = j["device_ms_per_stage"];
+      if (rv) {
+        const double vms = nlohmann::json::parse(stats_json(*rv, 0.0))["ms_per_frame_median"].get<double>();
+        row["variant_launch"] = {{"local_size", vlocal}, {"items_per_work_item", vitems}};
+        row["variant_variant"] = rv->variant().key();
+        row["variant_ms_per_frame_median"] = vms;
+        row["variant_over_base"] = vms / j["ms_per_frame_median"].get<double>();
+      } else {
+        row["device_ms_per_stage"] = j["device_ms_per_stage"];
+      }
       row["bvh"] = j["bvh"];
       row["compile"] = j["compile"];  // ms, cached, cache kind (cold when the PoCL cache is empty)
       out["scenes"].push_back(row);

@@ -377,6 +377,8 @@ DevicePolicy policy_for(const DeviceInfo& d) {
     p.use_images = d.image_support;
     p.local_size = std::min<size_t>(64, wg);
     p.max_pixels_per_launch = d.kernel_exec_timeout ? (size_t(1) << 17) : (size_t(1) << 19);
+    p.trace_local_size = p.local_size;
+    p.trace_items_per_work_item = 1;
   } else {
     // PoCL emulates images in software (format decode per read): buffers are faster. Its
     // work-group vectorizer needs local size >= 8 for straight-line shading (PERFORMANCE-NOTES);
@@ -385,6 +387,8 @@ DevicePolicy policy_for(const DeviceInfo& d) {
     p.local_size = std::max<size_t>(1, std::min<size_t>(16, wg));
     p.max_pixels_per_launch = size_t(1) << 22;
     p.prefetch_min_triangles = kCpuPrefetchMinTriangles;
+    p.trace_local_size = 1;
+    p.trace_items_per_work_item = kCpuTraceItemsPerWorkItem;
   }
   return p;
 }

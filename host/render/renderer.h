@@ -133,6 +133,7 @@ class Renderer {
 
   cl::Program program_;
   cl::Kernel k_render_, k_resolve_, k_clear_;
+  size_t render_local_ = 1;  // render_frame's work-group size (the policy's trace_local_size)
   std::map<std::string, cl::Buffer> buf_;
   cl::Buffer sum_, comp_, raycounts_, out_, lights_buf_;
   std::vector<spmm::Material> spmms_;

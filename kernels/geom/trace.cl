@@ -1,8 +1,19 @@
-/* Batch ray tracing: thin entry points over the traversal of bvh.h, one work-item per ray,
+/* Batch ray tracing: thin entry points over the traversal of bvh.h, work-items over rays,
  * for both layouts. Used by the BVH tests on PoCL, the numerics suite and perf/embree_compare.
  * Rays: two float4 per ray (origin.xyz + tmin, dir.xyz + tmax), the ray-dump layout of perf/.
  * Hits: float4 (t, u, v, prim bits); flags: the traversal's return value (bit 0 hit,
- * BVH_STACK_OVERFLOW). */
+ * BVH_STACK_OVERFLOW).
+ *
+ * Work-item i traces rays i * SPMM_RAYS_PER_ITEM .. (i + 1) * SPMM_RAYS_PER_ITEM - 1 (the last
+ * item fewer), so a launch covers ceil(n / SPMM_RAYS_PER_ITEM) items. GPUs take 1 ray per item.
+ * The CPU policy (DevicePolicy::trace_items_per_work_item, trace_local_size) takes 64 per item in
+ * work-groups of one: PoCL then runs no work-item loop around the traversal, and its private
+ * arrays (the stack, the lane distances) are not kept as per-work-item context arrays indexed by
+ * the local id. Against one ray per item in groups of 64 that raised the diffuse rays' rate by
+ * 1-12% and the primary rays' by 4-13% (same-process A/B, docs/PERFORMANCE.md, session 13). */
+#ifndef SPMM_RAYS_PER_ITEM
+#define SPMM_RAYS_PER_ITEM 1u
+#endif
 #include "geom/bvh.h" /* kernels root: also found with -I kernels by string-built programs */
 
 /* The two batch kernels of one layout: PREFIX##closest and PREFIX##occluded. */
@@ -10,22 +21,24 @@
   __kernel void PREFIX##closest(__global const NODE* nodes, __global const TRI* tris,           \
                                 __global const float4* rays, __global float4* hits,            \
                                 __global uint* flags, uint n) {                                \
-    uint i = get_global_id(0);                                                                 \
-    if (i >= n) return;                                                                        \
-    float4 a = rays[2 * i], b = rays[2 * i + 1];                                               \
-    Ray r = ray_make(v3(a.x, a.y, a.z), v3(b.x, b.y, b.z), a.w, b.w);                          \
-    Hit h;                                                                                     \
-    int rc = CLOSEST(nodes, tris, r, &h);                                                      \
-    hits[i] = (float4)(h.t, h.u, h.v, as_float(h.prim));                                       \
-    flags[i] = (uint)rc;                                                                       \
+    const uint i0 = (uint)get_global_id(0) * SPMM_RAYS_PER_ITEM;                               \
+    for (uint i = i0; i < i0 + SPMM_RAYS_PER_ITEM && i < n; ++i) {                              \
+      float4 a = rays[2 * i], b = rays[2 * i + 1];                                             \
+      Ray r = ray_make(v3(a.x, a.y, a.z), v3(b.x, b.y, b.z), a.w, b.w);                        \
+      Hit h;                                                                                   \
+      int rc = CLOSEST(nodes, tris, r, &h);                                                    \
+      hits[i] = (float4)(h.t, h.u, h.v, as_float(h.prim));                                     \
+      flags[i] = (uint)rc;                                                                     \
+    }                                                                                          \
   }                                                                                            \
   __kernel void PREFIX##occluded(__global const NODE* nodes, __global const TRI* tris,          \
                                  __global const float4* rays, __global uint* flags, uint n) {  \
-    uint i = get_global_id(0);                                                                 \
-    if (i >= n) return;                                                                        \
-    float4 a = rays[2 * i], b = rays[2 * i + 1];                                               \
-    Ray r = ray_make(v3(a.x, a.y, a.z), v3(b.x, b.y, b.z), a.w, b.w);                          \
-    flags[i] = (uint)OCCLUDED(nodes, tris, r);                                                 \
+    const uint i0 = (uint)get_global_id(0) * SPMM_RAYS_PER_ITEM;                               \
+    for (uint i = i0; i < i0 + SPMM_RAYS_PER_ITEM && i < n; ++i) {                              \
+      float4 a = rays[2 * i], b = rays[2 * i + 1];                                             \
+      Ray r = ray_make(v3(a.x, a.y, a.z), v3(b.x, b.y, b.z), a.w, b.w);                        \
+      flags[i] = (uint)OCCLUDED(nodes, tris, r);                                               \
+    }                                                                                          \
   }
 
 SPMM_TRACE_KERNELS(trace_, BvhNode2, BvhTri, bvh_closest, bvh_occluded)

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "bvh/bvh.h"
+#include "cl/device.h"
 #include "bvh_test_util.h"
 
 using namespace bvhtest;
@@ -68,11 +69,14 @@ std::vector<float4> pack(const std::vector<Ray>& rays) {
 // A layout, and whether the kernels are built with -DSPMM_PORTABLE_BITS: the Wide8 traversal's
 // lane masks then take the OR-tree and clz path of GPU drivers instead of PoCL's movmsk / tzcnt
 // builtins, so that path is run in CI too; and with -DSPMM_PREFETCH_NODES=1 (the CPU policy's
-// traversal for large scenes), which must not change a hit.
+// traversal for large scenes), which must not change a hit; and with the CPU policy's launch
+// shape (work-groups of one work-item tracing kCpuTraceItemsPerWorkItem rays, -DSPMM_RAYS_PER_ITEM)
+// or an odd one, whose last work-item gets fewer rays: every ray traced once, by the same code.
 struct PoclCase {
   spmmrt::BvhLayout layout;
   bool portable_bits;
   bool prefetch = false;
+  size_t per_item = 1, local = 0;  // rays per work-item; work-group size (0: the driver's)
 };
 
 class BvhPocl : public ::testing::TestWithParam<PoclCase> {};
@@ -83,7 +87,14 @@ TEST_P(BvhPocl, DeviceTraversalMatchesBruteForce) {
   Cl c;
   std::string why;
   const std::string cl_opts = std::string(GetParam().portable_bits ? "-DSPMM_PORTABLE_BITS " : "") +
-                           (GetParam().prefetch ? "-DSPMM_PREFETCH_NODES=1" : "");
+                              (GetParam().prefetch ? "-DSPMM_PREFETCH_NODES=1 " : "") + "-DSPMM_RAYS_PER_ITEM=" +
+                              std::to_string(GetParam().per_item) + "u";
+  // The launch: ceil(n / per_item) work-items, rounded up to whole work-groups.
+  auto launch = [&](cl::Kernel& k, cl_uint n) {
+    const size_t items = (n + GetParam().per_item - 1) / GetParam().per_item, l = GetParam().local;
+    c.q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(l ? (items + l - 1) / l * l : items),
+                             l ? cl::NDRange(l) : cl::NullRange);
+  };
   ASSERT_TRUE(make_cl(&c, &why, cl_opts.c_str())) << why;
   std::mt19937 rng(21);
   Mesh m = make_soup(1500, rng, 1.f, 0.2f);
@@ -112,7 +123,12 @@ TEST_P(BvhPocl, DeviceTraversalMatchesBruteForce) {
   cl::Kernel kc(c.prog, (pre + "closest").c_str());
   kc.setArg(0, dn); kc.setArg(1, dt); kc.setArg(2, dr); kc.setArg(3, dh); kc.setArg(4, df);
   kc.setArg(5, n);
-  c.q.enqueueNDRangeKernel(kc, cl::NullRange, cl::NDRange(n), cl::NullRange);
+  // Outputs preset to a pattern no traversal writes, so that a ray left out shows.
+  const std::vector<float4> unset_hits(n, make_float4(-7.f, -7.f, -7.f, -7.f));
+  const std::vector<cl_uint> unset_flags(n, 0xdeadbeefu);
+  c.q.enqueueWriteBuffer(dh, CL_TRUE, 0, n * sizeof(float4), unset_hits.data());
+  c.q.enqueueWriteBuffer(df, CL_TRUE, 0, n * sizeof(cl_uint), unset_flags.data());
+  launch(kc, n);
   std::vector<float4> hits(n);
   std::vector<cl_uint> flags(n);
   c.q.enqueueReadBuffer(dh, CL_TRUE, 0, n * sizeof(float4), hits.data());
@@ -149,11 +165,12 @@ TEST_P(BvhPocl, DeviceTraversalMatchesBruteForce) {
   c.q.enqueueWriteBuffer(dr, CL_TRUE, 0, rb.size() * sizeof(float4), rb.data());
   cl::Kernel ko(c.prog, (pre + "occluded").c_str());
   ko.setArg(0, dn); ko.setArg(1, dt); ko.setArg(2, dr); ko.setArg(3, df); ko.setArg(4, n);
-  c.q.enqueueNDRangeKernel(ko, cl::NullRange, cl::NDRange(n), cl::NullRange);
+  c.q.enqueueWriteBuffer(df, CL_TRUE, 0, n * sizeof(cl_uint), unset_flags.data());
+  launch(ko, n);
   c.q.enqueueReadBuffer(df, CL_TRUE, 0, n * sizeof(cl_uint), flags.data());
   int occ_bad = 0;
   for (cl_uint i = 0; i < n; ++i)
-    if (int(flags[i] & 1) != brute_occluded(m, seg[i])) ++occ_bad;
+    if (flags[i] > 1u || int(flags[i] & 1) != brute_occluded(m, seg[i])) ++occ_bad;
   EXPECT_EQ(occ_bad, 0);
 }
 
@@ -161,8 +178,14 @@ INSTANTIATE_TEST_SUITE_P(Layouts, BvhPocl,
                          ::testing::Values(PoclCase{spmmrt::BvhLayout::Bvh2, false},
                                            PoclCase{spmmrt::BvhLayout::Wide8, false},
                                            PoclCase{spmmrt::BvhLayout::Wide8, true},
-                                           PoclCase{spmmrt::BvhLayout::Wide8, false, true}),
+                                           PoclCase{spmmrt::BvhLayout::Wide8, false, true},
+                                           PoclCase{spmmrt::BvhLayout::Wide8, false, false,
+                                                    spmmrt::clx::kCpuTraceItemsPerWorkItem, 1},
+                                           PoclCase{spmmrt::BvhLayout::Bvh2, false, false, 7, 4}),
                          [](const ::testing::TestParamInfo<PoclCase>& i) {
+                           if (i.param.per_item > 1)
+                             return std::string(i.param.layout == spmmrt::BvhLayout::Bvh2 ? "Bvh2" : "Wide8") +
+                                    "RaysPerItem" + std::to_string(i.param.per_item);
                            if (i.param.layout == spmmrt::BvhLayout::Bvh2) return std::string("Bvh2");
                            if (i.param.prefetch) return std::string("Wide8Prefetch");
                            return std::string(i.param.portable_bits ? "Wide8PortableBits" : "Wide8");

@@ -94,12 +94,17 @@ TEST(Devices, PolicyIsData) {
   EXPECT_GE(pc.local_size, 8u);  // work-group vectorizer needs >= 8
   EXPECT_LE(pc.local_size, 64u);
   EXPECT_EQ(pc.bvh_layout, "wide8");  // float8 node tests: what PoCL vectorizes
+  // Traversal kernels on CPUs: work-groups of one work-item looping over 64 rays / pixels.
+  EXPECT_EQ(pc.trace_local_size, 1u);
+  EXPECT_EQ(pc.trace_items_per_work_item, kCpuTraceItemsPerWorkItem);
   DeviceInfo gpu = cpu;
   gpu.type = "gpu";
   const DevicePolicy pg = policy_for(gpu);
   EXPECT_EQ(pg.bvh_layout, "bvh2");
   EXPECT_TRUE(pg.use_images);
   EXPECT_EQ(pg.local_size, 64u);
+  EXPECT_EQ(pg.trace_local_size, pg.local_size);  // GPUs: one ray / pixel per work-item
+  EXPECT_EQ(pg.trace_items_per_work_item, 1u);
   EXPECT_LT(pg.max_pixels_per_launch, pc.max_pixels_per_launch);
   gpu.kernel_exec_timeout = true;
   EXPECT_LT(policy_for(gpu).max_pixels_per_launch, pg.max_pixels_per_launch);
