@@ -1,7 +1,7 @@
 // Render benchmark: the built-in scene (with and without its SPMM materials) and the shared
 // scenes, printed as JSON: ms per frame (median after one warm-up frame), Mrays/s per ray
 // kind, device time per stage. No targets here; docs/PERFORMANCE.md records the figures.
-//   render_bench [--frames N] [--res WxH] [--shared DIR] [--device D] [--variant-launch L,N]
+//   render_bench [--frames N] [--res WxH] [--shared DIR] [--device D] [--pipeline P] [--variant-launch L,N]
 // --variant-launch: a second renderer per scene whose traversal kernels take this launch shape
 // (DevicePolicy::trace_local_size L, trace_items_per_work_item N), frames alternated with the
 // base renderer's in one process (the same-process A/B of docs/PERFORMANCE.md); reported as
@@ -27,16 +27,19 @@ int main(int argc, char** argv) {
   int frames = 20, w = 512, h = 512;
   std::string shared = SPMMRT_SHARED_SCENES, device = "";
   size_t vlocal = 0, vitems = 0;
+  std::string pipeline = "auto";
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     if (a == "--frames" && i + 1 < argc) frames = std::max(1, std::atoi(argv[++i]));
     else if (a == "--res" && i + 1 < argc) std::sscanf(argv[++i], "%dx%d", &w, &h);
     else if (a == "--shared" && i + 1 < argc) shared = argv[++i];
     else if (a == "--device" && i + 1 < argc) device = argv[++i];
+    else if (a == "--pipeline" && i + 1 < argc) pipeline = argv[++i];
     else if (a == "--variant-launch" && i + 1 < argc && std::sscanf(argv[++i], "%zu,%zu", &vlocal, &vitems) == 2 &&
              vlocal > 0 && vitems > 0) continue;
     else {
-      std::cerr << "usage: render_bench [--frames N] [--res WxH] [--shared DIR] [--device D] [--variant-launch L,N]\n";
+      std::cerr << "usage: render_bench [--frames N] [--res WxH] [--shared DIR] [--device D] [--pipeline mega|wavefront|auto] "
+                   "[--variant-launch L,N]\n";
       return 1;
     }
   }
@@ -67,6 +70,7 @@ int main(int argc, char** argv) {
       rs.width = w;
       rs.height = h;
       rs.all_features = c.all_features;
+      rs.pipeline = pipeline;
       std::unique_ptr<Renderer> rv;  // --variant-launch
       if (vitems) {
         const clx::DevicePolicy saved = ctx->policy();
@@ -91,6 +95,7 @@ int main(int argc, char** argv) {
       nlohmann::json j = nlohmann::json::parse(stats_json(r, 0.0));
       nlohmann::json row;
       row["scene"] = c.name;
+      row["pipeline"] = r.pipeline_name();
       row["triangles"] = r.scene().triangles.size();
       row["variant"] = j["variant"];
       row["ms_per_frame_median"] = j["ms_per_frame_median"];

@@ -67,14 +67,15 @@ struct DevicePolicy {
   // least this many triangles, whose trees outgrow the caches; 0 = never.
   size_t prefetch_min_triangles = 0;
   // The kernels whose work-items trace rays through divergent loops: the batch trace kernels
-  // (kernels/geom/trace.cl, rays per work-item SPMM_RAYS_PER_ITEM) and the megakernel's
-  // render_frame (pixels per work-item SPMM_PIXELS_PER_ITEM): work-group size and items per
-  // work-item. GPUs: local_size and 1. CPUs (PoCL): groups of one work-item with
+  // (kernels/geom/trace.cl) and the wavefront's wf_intersect and wf_occlusion (rays per
+  // work-item SPMM_RAYS_PER_ITEM), the megakernel's render_frame (pixels per work-item
+  // SPMM_PIXELS_PER_ITEM): work-group size and items per work-item. GPUs: local_size and 1. CPUs (PoCL): groups of one work-item with
   // kCpuTraceItemsPerWorkItem items each, so that PoCL runs no work-item loop around the
   // traversal and keeps its private arrays (the BVH stack) out of per-work-item context arrays
   // indexed by the local id. Against one item per work-item in groups of 64: diffuse rays 1-12%
-  // and primary rays 4-13% faster; megakernel frames 1-6% faster than in groups of 16 with one
-  // pixel per work-item, in 11 of 12 scene runs (same-process A/B, docs/PERFORMANCE.md, session 13).
+  // and primary rays 4-13% faster; frames faster than in groups of 16 with one item per
+  // work-item in 21 of 24 megakernel scene runs (up to 6.5%) and 12 of 12 wavefront ones (1-5%)
+  // (same-process A/B, docs/PERFORMANCE.md, session 13).
   size_t trace_local_size = 64;
   size_t trace_items_per_work_item = 1;
 };

@@ -47,7 +47,7 @@ Renderer::Renderer(clx::Context& ctx, Scene scene, RenderSettings settings, std:
   variant_.wide_bvh = ctx_.policy().bvh_layout == "wide8";
   variant_.prefetch_nodes = clx::prefetch_bvh_nodes(ctx_.policy(), scene_.triangles.size());
   // The megakernel's launch shape, fixed with its program (the policy may change afterwards).
-  variant_.pixels_per_item = uint32_t(std::max<size_t>(1, ctx_.policy().trace_items_per_work_item));
+  variant_.items_per_work_item = uint32_t(std::max<size_t>(1, ctx_.policy().trace_items_per_work_item));
   render_local_ = std::max<size_t>(1, ctx_.policy().trace_local_size);
   if (variant_.spmm) {
     uint32_t stored = 0;
@@ -304,9 +304,9 @@ void Renderer::render_frame(bool count_rays) {
 
   // Launch in slices so no single enqueue runs long on display GPUs (watchdogs); the global
   // offset stays zero (PoCL compiles a new version per offset) and the slice start travels in
-  // the frame parameters. A work-item renders variant_.pixels_per_item consecutive pixels, so a
+  // the frame parameters. A work-item renders variant_.items_per_work_item consecutive pixels, so a
   // slice is a whole number of work-groups of them.
-  const size_t local = render_local_, ppi = variant_.pixels_per_item;
+  const size_t local = render_local_, ppi = variant_.items_per_work_item;
   const size_t slice = std::max<size_t>(local * ppi, round_up(ctx_.policy().max_pixels_per_launch, local * ppi));
   for (size_t first = 0; first < num_pixels_; first += slice) {
     fr.pixel_offset = uint32_t(first);

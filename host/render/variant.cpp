@@ -13,7 +13,10 @@ std::vector<std::string> Variant::defines() const {
       "-DHAS_TEXTURES=" + std::to_string(int(textures)), "-DHAS_SPMM=" + std::to_string(int(spmm))};
   if (wide_bvh) d.push_back("-DSPMM_BVH_WIDE8=1");
   if (wide_bvh && prefetch_nodes) d.push_back("-DSPMM_PREFETCH_NODES=1");
-  if (pixels_per_item > 1) d.push_back("-DSPMM_PIXELS_PER_ITEM=" + std::to_string(pixels_per_item) + "u");
+  if (items_per_work_item > 1) {
+    d.push_back("-DSPMM_PIXELS_PER_ITEM=" + std::to_string(items_per_work_item) + "u");
+    d.push_back("-DSPMM_RAYS_PER_ITEM=" + std::to_string(items_per_work_item) + "u");
+  }
   if (spmm) {
     d.push_back("-DSPMM_RESIDUAL=" + std::to_string(int(residual)));
     d.push_back("-DSPMM_NPCA=" + std::to_string(residual ? npca : 0));
@@ -28,7 +31,7 @@ std::string Variant::key() const {
   std::string k = "pt" + std::to_string(int(punctual)) + ".ar" + std::to_string(int(area)) + ".ao" +
                   std::to_string(int(ao)) + ".mi" + std::to_string(int(mirror)) + ".tx" +
                   std::to_string(int(textures)) + ".sp" + std::to_string(int(spmm)) + (wide_bvh ? ".w8" : ".b2");
-  if (pixels_per_item > 1) k += ".px" + std::to_string(pixels_per_item);
+  if (items_per_work_item > 1) k += ".px" + std::to_string(items_per_work_item);
   if (spmm) {
     k += residual ? ".res" + std::to_string(npca) : ".nores";
     k += images ? ".img" : ".buf";

@@ -24,9 +24,10 @@ struct Variant {
   bool images = false;    // SPMM tables as OpenCL images
   bool wide_bvh = false;  // 8-wide BVH nodes (CPU policy) instead of BVH2
   bool prefetch_nodes = false;  // wide_bvh: prefetch pushed children (large scenes, CPU policy)
-  // Megakernel: pixels per work-item (SPMM_PIXELS_PER_ITEM), the device policy's
-  // trace_items_per_work_item (CPU 64, GPU 1).
-  uint32_t pixels_per_item = 1;
+  // The traversal kernels' items per work-item, the device policy's trace_items_per_work_item
+  // (CPU 64, GPU 1): the megakernel's pixels (SPMM_PIXELS_PER_ITEM) and the wavefront
+  // pipeline's rays in wf_intersect and wf_occlusion (SPMM_RAYS_PER_ITEM).
+  uint32_t items_per_work_item = 1;
   uint32_t brdf_models = 0x7f;  // SPMM basis models compiled in (bit k = model id k)
   // Light-independent SPMM work (texel, cluster/function ids, PCA coefficients, view slots)
   // computed once per shading point (paper section 5.3). false recomputes it per light, the

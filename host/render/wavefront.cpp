@@ -100,6 +100,12 @@ void Renderer::wf_render_frame(bool count_rays) {
   auto launch = [&](const std::string& name, uint32_t n) {
     if (n) ctx_.enqueue(name, wf_.k.at(name), cl::NDRange(round_up(n, local)), cl::NDRange(local));
   };
+  // The two trace stages: the traversal kernels' launch shape (variant_.items_per_work_item
+  // queue entries per work-item, work-groups of render_local_), as render_frame's.
+  auto launch_trace = [&](const std::string& name, uint32_t n) {
+    const size_t items = (size_t(n) + variant_.items_per_work_item - 1) / variant_.items_per_work_item;
+    if (n) ctx_.enqueue(name, wf_.k.at(name), cl::NDRange(round_up(items, render_local_)), cl::NDRange(render_local_));
+  };
   // (blocking writes of zeros: PoCL 3.1 aborts on clEnqueueFillBuffer between profiled kernels)
   const std::array<uint32_t, WFC_WORDS> zeros{};
   q.enqueueWriteBuffer(wf_.counters, CL_TRUE, 0, WFC_WORDS * sizeof(uint32_t), zeros.data());
@@ -127,7 +133,7 @@ void Renderer::wf_render_frame(bool count_rays) {
       ki.setArg(si + 1, wf_.paths[cur]);
       ki.setArg(si + 2, wf_.hits);
       ki.setArg(si + 3, ctx_.status_buffer());
-      launch("wf_intersect", count);
+      launch_trace("wf_intersect", count);
 
       // per-depth queue counters (words 0..4 and the pair counters); the frame's ray counts
       // (words 5..7) keep accumulating
@@ -241,7 +247,7 @@ void Renderer::wf_render_frame(bool count_rays) {
       ko.setArg(so + 1, wf_.queries);
       ko.setArg(so + 2, wf_.counters);
       ko.setArg(so + 3, ctx_.status_buffer());
-      launch("wf_occlusion", nq);
+      launch_trace("wf_occlusion", nq);
       ka.setArg(0, sizeof(DevFrame), &fr);
       ka.setArg(1, nq);
       ka.setArg(2, wf_.queries);

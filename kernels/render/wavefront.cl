@@ -1,8 +1,14 @@
 /* Wavefront kernels (wavefront.h has the stages and the data flow). Entry points stay thin:
  * one work-item per queue entry, `count` = the queue's length (the launch is rounded up to
- * the work-group size). */
+ * the work-group size); the two trace stages, wf_intersect and wf_occlusion, take
+ * SPMM_RAYS_PER_ITEM consecutive entries per work-item (the device policy's traversal launch
+ * shape, host/cl/device.h: 64 in work-groups of one on CPUs, 1 on GPUs). */
 #include "scene_args.h"
 #include "wavefront.h"
+
+#ifndef SPMM_RAYS_PER_ITEM
+#define SPMM_RAYS_PER_ITEM 1u
+#endif
 
 __kernel void wf_generate(DevCamera cam, DevFrame fr, uint count, __global WfPath* paths) {
   uint i = (uint)get_global_id(0);
@@ -12,10 +18,10 @@ __kernel void wf_generate(DevCamera cam, DevFrame fr, uint count, __global WfPat
 
 __kernel void wf_intersect(SCENE_KERNEL_PARAMS, uint count, __global const WfPath* paths, __global float4* hits,
                            __global uint* status) {
-  uint i = (uint)get_global_id(0);
-  if (i >= count) return;
+  const uint i0 = (uint)get_global_id(0) * SPMM_RAYS_PER_ITEM;
+  const uint end = min(i0 + SPMM_RAYS_PER_ITEM, count);
   SCENE_KERNEL_INIT
-  hits[i] = wf_stage_intersect(&s, paths[i], status);
+  for (uint i = i0; i < end; ++i) hits[i] = wf_stage_intersect(&s, paths[i], status);
 }
 
 /* Shade: each work-item fills a WfShadeOut; the work-group then reserves queue space with one
@@ -64,15 +70,21 @@ __kernel void wf_shade(SCENE_KERNEL_PARAMS, DevFrame fr, uint depth, uint count,
 __kernel void wf_occlusion(SCENE_KERNEL_PARAMS, uint count, __global WfQuery* queries, __global uint* counters,
                            __global uint* status) {
   __local uint n[2];
-  uint i = (uint)get_global_id(0);
+  const uint i0 = (uint)get_global_id(0) * SPMM_RAYS_PER_ITEM;
+  const uint end = min(i0 + SPMM_RAYS_PER_ITEM, count);
   if (get_local_id(0) == 0) n[0] = n[1] = 0u;
   barrier(CLK_LOCAL_MEM_FENCE);
-  uint kind = 0u;
-  if (i < count) {
+  uint c0 = 0u, c1 = 0u; /* this work-item's rays per kind */
+  if (i0 < end) {
     SCENE_KERNEL_INIT
-    kind = wf_stage_occlusion(&s, queries, i, status);
+    for (uint i = i0; i < end; ++i) {
+      const uint kind = wf_stage_occlusion(&s, queries, i, status);
+      c0 += kind == 1u;
+      c1 += kind == 2u;
+    }
   }
-  if (kind != 0u) atomic_inc(&n[kind - 1u]);
+  if (c0) atomic_add(&n[0], c0);
+  if (c1) atomic_add(&n[1], c1);
   barrier(CLK_LOCAL_MEM_FENCE);
   if (get_local_id(0) == 0) {
     if (n[0]) atomic_add(&counters[WFC_SHADOW_RAYS], n[0]);

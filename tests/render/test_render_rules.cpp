@@ -176,11 +176,13 @@ TEST(RenderRules, PrefetchVariantRendersTheSameImageInBothPipelines) {
   }
 }
 
-TEST(RenderRules, MegakernelLaunchShapesRenderTheSameImage) {
-  // The megakernel's work-items render trace_items_per_work_item consecutive pixels (CPU policy
-  // 64 in groups of one, GPUs 1 in groups of local_size). The shapes differ only in which
-  // work-item renders a pixel: identical images, including a frame size that is no multiple of
-  // the items per work-item and launches split into several slices (max_pixels_per_launch).
+TEST(RenderRules, TraversalLaunchShapesRenderTheSameImage) {
+  // The traversal kernels' work-items take trace_items_per_work_item consecutive items (CPU
+  // policy 64 in groups of one, GPUs 1 in groups of local_size): the megakernel's pixels, the
+  // wavefront pipeline's rays in wf_intersect and wf_occlusion. The shapes differ only in which
+  // work-item takes an item: identical images and ray counts, with a frame size that is no
+  // multiple of the items per work-item, queues of every length, and megakernel launches split
+  // into several slices (max_pixels_per_launch).
   clx::DevicePolicy saved = ctx().policy();
   RenderSettings rs = small(37, 29);
   rs.seed = 3;
@@ -189,30 +191,34 @@ TEST(RenderRules, MegakernelLaunchShapesRenderTheSameImage) {
     size_t local, items, slice;
   };
   const Shape shapes[] = {{16, 1, 1u << 22}, {1, 64, 1u << 22}, {2, 7, 200}, {4, 3, 1}};
-  std::vector<Image> images;
-  std::vector<uint64_t> rays;  // shadow + AO rays as the kernels counted them, pixel by pixel
-  for (const Shape& sh : shapes) {
-    clx::DevicePolicy p = saved;
-    p.trace_local_size = sh.local;
-    p.trace_items_per_work_item = sh.items;
-    p.max_pixels_per_launch = sh.slice;
-    ctx().set_policy(p);
-    Renderer r(ctx(), builtin_cornell_box(), rs);
-    ctx().set_policy(saved);
-    EXPECT_EQ(r.variant().pixels_per_item, sh.items);
-    for (int f = 0; f < 2; ++f) r.render_frame(true);
-    rays.push_back(r.stats().shadow_rays + r.stats().ao_rays);
-    images.push_back(r.resolve());
+  for (const char* pipeline : {"mega", "wavefront"}) {
+    rs.pipeline = pipeline;
+    std::vector<Image> images;
+    std::vector<uint64_t> rays;  // shadow + AO rays as the kernels counted them
+    for (const Shape& sh : shapes) {
+      clx::DevicePolicy p = saved;
+      p.trace_local_size = sh.local;
+      p.trace_items_per_work_item = sh.items;
+      p.max_pixels_per_launch = sh.slice;
+      ctx().set_policy(p);
+      Renderer r(ctx(), builtin_cornell_box(), rs);
+      ctx().set_policy(saved);
+      EXPECT_EQ(r.variant().items_per_work_item, sh.items);
+      EXPECT_STREQ(r.pipeline_name(), pipeline);
+      for (int f = 0; f < 2; ++f) r.render_frame(true);
+      rays.push_back(r.stats().shadow_rays + r.stats().ao_rays);
+      images.push_back(r.resolve());
+    }
+    EXPECT_GT(mean(images[0]), 0.0);
+    for (size_t k = 1; k < images.size(); ++k) {
+      ASSERT_EQ(images[k].pixels.size(), images[0].pixels.size());
+      size_t differ = 0;
+      for (size_t i = 0; i < images[0].pixels.size(); ++i) differ += images[k].pixels[i] != images[0].pixels[i];
+      EXPECT_EQ(differ, 0u) << pipeline << " shape " << k;
+      EXPECT_EQ(rays[k], rays[0]) << pipeline << " shape " << k;
+    }
+    EXPECT_GT(rays[0], 0u);
   }
-  EXPECT_GT(mean(images[0]), 0.0);
-  for (size_t k = 1; k < images.size(); ++k) {
-    ASSERT_EQ(images[k].pixels.size(), images[0].pixels.size());
-    size_t differ = 0;
-    for (size_t i = 0; i < images[0].pixels.size(); ++i) differ += images[k].pixels[i] != images[0].pixels[i];
-    EXPECT_EQ(differ, 0u) << "shape " << k;
-    EXPECT_EQ(rays[k], rays[0]) << "shape " << k;
-  }
-  EXPECT_GT(rays[0], 0u);
 }
 
 TEST(RenderRules, BothBvhLayoutsRenderTheSameImage) {
