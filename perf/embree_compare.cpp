@@ -322,8 +322,7 @@ struct ClTracer {
     j.k.setArg(a++, nodes); j.k.setArg(a++, tris); j.k.setArg(a++, j.rb);
     if (!occlusion) j.k.setArg(a++, j.out);
     j.k.setArg(a++, occlusion ? j.out : j.flags); j.k.setArg(a++, j.n);
-    const size_t items = (size_t(j.n) + per_item - 1) / per_item;
-    j.global = (items + local - 1) / local * local;
+    j.global = clx::Context::items_global_size(j.n, per_item, local);
     q.enqueueNDRangeKernel(j.k, cl::NullRange, cl::NDRange(j.global), cl::NDRange(local));
     q.finish();
     return j;

@@ -8,10 +8,10 @@
 // variant_ms_per_frame_median and variant_over_base (device stage times are then left out:
 // both renderers' launches share the context's stage clock).
 #include <algorithm>
-#include <memory>
 #include <cstdio>
 #include <cstring>
 #include <iostream>
+#include <memory>
 #include <string>
 #include <vector>
 

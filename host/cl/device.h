@@ -69,10 +69,10 @@ struct DevicePolicy {
   // The kernels whose work-items trace rays through divergent loops: the batch trace kernels
   // (kernels/geom/trace.cl) and the wavefront's wf_intersect and wf_occlusion (rays per
   // work-item SPMM_RAYS_PER_ITEM), the megakernel's render_frame (pixels per work-item
-  // SPMM_PIXELS_PER_ITEM): work-group size and items per work-item. GPUs: local_size and 1. CPUs (PoCL): groups of one work-item with
-  // kCpuTraceItemsPerWorkItem items each, so that PoCL runs no work-item loop around the
-  // traversal and keeps its private arrays (the BVH stack) out of per-work-item context arrays
-  // indexed by the local id. Against one item per work-item in groups of 64: diffuse rays 1-12%
+  // SPMM_PIXELS_PER_ITEM): work-group size and items per work-item. GPUs: local_size and 1.
+  // CPUs (PoCL): groups of one work-item with kCpuTraceItemsPerWorkItem items each, so that
+  // PoCL runs no work-item loop around the traversal and keeps its private arrays (the BVH
+  // stack) out of per-work-item context arrays indexed by the local id. Against one item per work-item in groups of 64: diffuse rays 1-12%
   // and primary rays 4-13% faster; frames faster than in groups of 16 with one item per
   // work-item in 21 of 24 megakernel scene runs (up to 6.5%) and 12 of 12 wavefront ones (1-5%)
   // (same-process A/B, docs/PERFORMANCE.md, session 13).
@@ -200,6 +200,12 @@ class Context {
 
   // Rounds n up to a multiple of m (global sizes must be multiples of the local size in 1.2).
   static size_t round_up(size_t n, size_t m) { return m == 0 ? n : (n + m - 1) / m * m; }
+  // The global size of a launch over n items that takes per_item consecutive items per
+  // work-item (the traversal kernels' SPMM_RAYS_PER_ITEM / SPMM_PIXELS_PER_ITEM) in work-groups
+  // of local: ceil(n / per_item) work-items, rounded up to whole work-groups.
+  static size_t items_global_size(size_t n, size_t per_item, size_t local) {
+    return round_up((n + per_item - 1) / per_item, local);
+  }
 
  private:
   Context() = default;

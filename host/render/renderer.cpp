@@ -311,8 +311,9 @@ void Renderer::render_frame(bool count_rays) {
   for (size_t first = 0; first < num_pixels_; first += slice) {
     fr.pixel_offset = uint32_t(first);
     k_render_.setArg(frame_arg, sizeof(DevFrame), &fr);
-    const size_t items = (std::min<size_t>(slice, num_pixels_ - first) + ppi - 1) / ppi;
-    ctx_.enqueue("render_frame", k_render_, cl::NDRange(round_up(items, local)), cl::NDRange(local));
+    const size_t n = std::min<size_t>(slice, num_pixels_ - first);
+    ctx_.enqueue("render_frame", k_render_, cl::NDRange(clx::Context::items_global_size(n, ppi, local)),
+                 cl::NDRange(local));
   }
   ctx_.finish();
   ++frame_;

@@ -103,8 +103,10 @@ void Renderer::wf_render_frame(bool count_rays) {
   // The two trace stages: the traversal kernels' launch shape (variant_.items_per_work_item
   // queue entries per work-item, work-groups of render_local_), as render_frame's.
   auto launch_trace = [&](const std::string& name, uint32_t n) {
-    const size_t items = (size_t(n) + variant_.items_per_work_item - 1) / variant_.items_per_work_item;
-    if (n) ctx_.enqueue(name, wf_.k.at(name), cl::NDRange(round_up(items, render_local_)), cl::NDRange(render_local_));
+    if (n)
+      ctx_.enqueue(name, wf_.k.at(name),
+                   cl::NDRange(clx::Context::items_global_size(n, variant_.items_per_work_item, render_local_)),
+                   cl::NDRange(render_local_));
   };
   // (blocking writes of zeros: PoCL 3.1 aborts on clEnqueueFillBuffer between profiled kernels)
   const std::array<uint32_t, WFC_WORDS> zeros{};

@@ -22,7 +22,8 @@
                                 __global const float4* rays, __global float4* hits,            \
                                 __global uint* flags, uint n) {                                \
     const uint i0 = (uint)get_global_id(0) * SPMM_RAYS_PER_ITEM;                               \
-    for (uint i = i0; i < i0 + SPMM_RAYS_PER_ITEM && i < n; ++i) {                              \
+    const uint end = min(i0 + SPMM_RAYS_PER_ITEM, n);                                          \
+    for (uint i = i0; i < end; ++i) {                                                          \
       float4 a = rays[2 * i], b = rays[2 * i + 1];                                             \
       Ray r = ray_make(v3(a.x, a.y, a.z), v3(b.x, b.y, b.z), a.w, b.w);                        \
       Hit h;                                                                                   \
@@ -34,7 +35,8 @@
   __kernel void PREFIX##occluded(__global const NODE* nodes, __global const TRI* tris,          \
                                  __global const float4* rays, __global uint* flags, uint n) {  \
     const uint i0 = (uint)get_global_id(0) * SPMM_RAYS_PER_ITEM;                               \
-    for (uint i = i0; i < i0 + SPMM_RAYS_PER_ITEM && i < n; ++i) {                              \
+    const uint end = min(i0 + SPMM_RAYS_PER_ITEM, n);                                          \
+    for (uint i = i0; i < end; ++i) {                                                          \
       float4 a = rays[2 * i], b = rays[2 * i + 1];                                             \
       Ray r = ray_make(v3(a.x, a.y, a.z), v3(b.x, b.y, b.z), a.w, b.w);                        \
       flags[i] = (uint)OCCLUDED(nodes, tris, r);                                               \
