@@ -191,18 +191,31 @@ SPMM_FN int bvh8_leaf(const SPMM_GLOBAL BvhTri4* blocks, uint first, uint count,
     const int m = bvh_tri4_test(b, lo, hi, sh, op, tmin, *tmax, &t4, &u4, &v4);
     if (m == 0) continue;
     if (any_hit && m > 0) return 1; /* m holds only the hit lanes of [lo, hi) */
+    if (m > 0) {
+      /* The hit lanes through their bit mask, read from the stored vectors: one iteration per
+       * hit lane and an indexed load, where scanning [lo, hi) and extracting lane j of t4 was a
+       * chain of compares and branches (the disassembly of session 14). Same lanes in the same
+       * order, so the same hit; primary and diffuse rays 1-2% faster (session 15, same-process
+       * A/B, docs/PERFORMANCE.md). */
+      float ta[4], ua[4], va[4];
+      vstore4(t4, 0, ta);
+      vstore4(u4, 0, ua);
+      vstore4(v4, 0, va);
+      for (uint mm = (uint)m; mm != 0u; mm &= mm - 1u) {
+        const uint j = bits_lowest(mm);
+        const float th = ta[j];
+        if (!(th < *tmax)) continue; /* a closer lane of this block came first */
+        *tmax = th;
+        *bu = ua[j];
+        *bv = va[j];
+        *best = (s & ~3u) + j;
+      }
+      continue;
+    }
 #endif
+    /* Host builds, and a device block sent to the fallback (m < 0): lane by lane. */
     for (int j = lo; j < hi; ++j) {
       real th, uh, vh;
-#ifdef SPMM_DEVICE
-      if (m > 0) {
-        if (!((m >> j) & 1)) continue;
-        th = f4_lane(t4, j);
-        if (!(th < *tmax)) continue; /* a closer lane of this block came first */
-        uh = f4_lane(u4, j);
-        vh = f4_lane(v4, j);
-      } else
-#endif
       if (!bvh_tri4_lane_test(b, j, sh, op, tmin, *tmax, &th, &uh, &vh)) continue;
       if (any_hit) return 1;
       *tmax = th;
@@ -383,10 +396,12 @@ SPMM_FN int bvh8_closest(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL Bv
 
 /* Any hit in (tmin, tmax), same contract as bvh_occluded. No sorting: occlusion only needs some
  * hit, so the hit lanes are taken in lane order (leaves tested at once, inner lanes pushed), as
- * Embree does. (Visiting the nearest inner lane first, as bvh8_closest does, was 2-8% faster on
- * the sphere's and Spot's shadow rays but 8-40% slower on the Cornell box's, whose occluders are
- * far walls, and no faster on AO rays: docs/PERFORMANCE.md.) Pushed children are prefetched
- * as in bvh8_closest (large scenes: shadow and AO rays 1-4% faster). */
+ * Embree does. The last hit inner lane, which would be popped first, is visited next without
+ * the push and pop (the same order of nodes; shadow and AO rays about 4% faster, session 15,
+ * same-process A/B, docs/PERFORMANCE.md). (Visiting the nearest inner lane first, as
+ * bvh8_closest does, was 2-8% faster on the sphere's and Spot's shadow rays but 8-40% slower on
+ * the Cornell box's, whose occluders are far walls, and no faster on AO rays.) Pushed children
+ * are prefetched as in bvh8_closest (large scenes: shadow and AO rays 1-4% faster). */
 SPMM_FN int bvh8_occluded(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL BvhTri4* tris,
                           Ray ray) {
   if (!bvh_ray_traceable(ray)) return 0;
@@ -402,6 +417,7 @@ SPMM_FN int bvh8_occluded(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL B
     const SPMM_GLOBAL BvhNode8* n = nodes + node;
     f8v tn;
     uint m = bvh8_node_hits(n, &p, tmin, tcull, &tn);
+    uint next = BVH_INVALID; /* the last hit inner lane: visited next, not pushed */
     while (m != 0u) {
       const uint k = bits_lowest(m);
       m &= m - 1u;
@@ -411,12 +427,19 @@ SPMM_FN int bvh8_occluded(const SPMM_GLOBAL BvhNode8* nodes, const SPMM_GLOBAL B
         if (bvh8_leaf_any(tris, ch, cnt, &sh, ray.o, ray.tmin, ray.tmax)) return flags | 1;
         continue;
       }
-      bvh8_prefetch(nodes, ch);
-      if (sp < BVH8_STACK_SIZE) {
-        stack[sp++] = ch;
-      } else {
-        flags |= BVH_STACK_OVERFLOW;
+      if (next != BVH_INVALID) {
+        bvh8_prefetch(nodes, next);
+        if (sp < BVH8_STACK_SIZE) {
+          stack[sp++] = next;
+        } else {
+          flags |= BVH_STACK_OVERFLOW;
+        }
       }
+      next = ch;
+    }
+    if (next != BVH_INVALID) {
+      node = next;
+      continue;
     }
     if (sp == 0) break;
     node = stack[--sp];
