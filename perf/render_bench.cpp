@@ -2,9 +2,12 @@
 // scenes, printed as JSON: ms per frame (median after one warm-up frame), Mrays/s per ray
 // kind, device time per stage. No targets here; docs/PERFORMANCE.md records the figures.
 //   render_bench [--frames N] [--res WxH] [--shared DIR] [--device D] [--pipeline P] [--variant-launch L,N]
+//                [--variant-kernel-dir DIR]
 // --variant-launch: a second renderer per scene whose traversal kernels take this launch shape
-// (DevicePolicy::trace_local_size L, trace_items_per_work_item N), frames alternated with the
-// base renderer's in one process (the same-process A/B of docs/PERFORMANCE.md); reported as
+// (DevicePolicy::trace_local_size L, trace_items_per_work_item N); --variant-kernel-dir: a second
+// renderer whose kernels are compiled from the sources in DIR (e.g. `git archive` of an older
+// commit's kernels/); either way its frames alternate with the base renderer's in one process
+// (the same-process A/B of docs/PERFORMANCE.md); reported as
 // variant_ms_per_frame_median and variant_over_base (device stage times are then left out:
 // both renderers' launches share the context's stage clock).
 #include <algorithm>
@@ -27,7 +30,7 @@ int main(int argc, char** argv) {
   int frames = 20, w = 512, h = 512;
   std::string shared = SPMMRT_SHARED_SCENES, device = "";
   size_t vlocal = 0, vitems = 0;
-  std::string pipeline = "auto";
+  std::string pipeline = "auto", vkernels;
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     if (a == "--frames" && i + 1 < argc) frames = std::max(1, std::atoi(argv[++i]));
@@ -37,9 +40,10 @@ int main(int argc, char** argv) {
     else if (a == "--pipeline" && i + 1 < argc) pipeline = argv[++i];
     else if (a == "--variant-launch" && i + 1 < argc && std::sscanf(argv[++i], "%zu,%zu", &vlocal, &vitems) == 2 &&
              vlocal > 0 && vitems > 0) continue;
+    else if (a == "--variant-kernel-dir" && i + 1 < argc) vkernels = argv[++i];
     else {
       std::cerr << "usage: render_bench [--frames N] [--res WxH] [--shared DIR] [--device D] [--pipeline mega|wavefront|auto] "
-                   "[--variant-launch L,N]\n";
+                   "[--variant-launch L,N] [--variant-kernel-dir DIR]\n";
       return 1;
     }
   }
@@ -71,14 +75,18 @@ int main(int argc, char** argv) {
       rs.height = h;
       rs.all_features = c.all_features;
       rs.pipeline = pipeline;
-      std::unique_ptr<Renderer> rv;  // --variant-launch
-      if (vitems) {
+      std::unique_ptr<Renderer> rv;  // --variant-launch, --variant-kernel-dir
+      if (vitems || !vkernels.empty()) {
         const clx::DevicePolicy saved = ctx->policy();
         clx::DevicePolicy p = saved;
-        p.trace_local_size = vlocal;
-        p.trace_items_per_work_item = vitems;
+        if (vitems) {
+          p.trace_local_size = vlocal;
+          p.trace_items_per_work_item = vitems;
+        }
         ctx->set_policy(p);
+        ctx->set_kernel_dir(vkernels);
         rv = std::make_unique<Renderer>(*ctx, scene, rs, spmms);
+        ctx->set_kernel_dir("");
         ctx->set_policy(saved);
         rv->render_frame(true);
         rv->reset();
@@ -103,7 +111,8 @@ int main(int argc, char** argv) {
       row["mrays_per_s"] = j["mrays_per_s"];
       if (rv) {
         const double vms = nlohmann::json::parse(stats_json(*rv, 0.0))["ms_per_frame_median"].get<double>();
-        row["variant_launch"] = {{"local_size", vlocal}, {"items_per_work_item", vitems}};
+        if (vitems) row["variant_launch"] = {{"local_size", vlocal}, {"items_per_work_item", vitems}};
+        if (!vkernels.empty()) row["variant_kernel_dir"] = vkernels;
         row["variant_variant"] = rv->variant().key();
         row["variant_ms_per_frame_median"] = vms;
         row["variant_over_base"] = vms / j["ms_per_frame_median"].get<double>();

@@ -16,6 +16,7 @@
 #ifndef SPMMRT_SPMM_SLOTS_H
 #define SPMMRT_SPMM_SLOTS_H
 
+#include "../common/trig.h"
 #include "desc.h"
 
 /* Projection of a unit direction (tangent frame, z >= 0) to the plane.
@@ -24,7 +25,7 @@
 SPMM_FN V2 spmm_project(V3 d, uint projection) {
   if (projection == SPMM_PROJ_ORTHOGRAPHIC) return v2(d.x, d.y);
   real s = m_sqrt(d.x * d.x + d.y * d.y);
-  real theta = m_atan2(s, d.z);
+  real theta = atan2_upper(s, d.z); /* s >= 0 (common/trig.h) */
   /* theta / s -> 1 as s -> 0; at s == 0 the point is the origin whatever k is. */
   real k = theta / m_fmax(s, (real)1e-30) * ((real)2 * SPMM_INV_PI);
   return v2(d.x * k, d.y * k);

@@ -9,3 +9,5 @@ spmmrt_add_test(test_numerics_render SOURCES test_render_numerics.cpp LIBS spmmr
 spmmrt_add_test(test_numerics_geom SOURCES test_geom_numerics.cpp
   LIBS spmmrt_bvh OpenCL::OpenCL OpenCL::HeadersCpp LABELS numerics)
 spmmrt_add_test(test_numerics_accum SOURCES test_accum_numerics.cpp LIBS spmmrt_render LABELS numerics)
+spmmrt_add_test(test_numerics_trig SOURCES test_trig_numerics.cpp trig_float.cpp
+  LIBS spmmrt_kernel_headers spmmrt_host_includes OpenCL::OpenCL OpenCL::HeadersCpp LABELS numerics)

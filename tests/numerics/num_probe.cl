@@ -42,3 +42,18 @@ __kernel void num_spmm(__global const DevSpmmDesc* descs, SPMM_KERNEL_PARAMS,
   V3 f = spmm_eval(SPMM_TABLES, &d, q0.y, q0.z, q0.w, v3_from_f4(a), v3_from_f4(b), npca, residual);
   out[i] = (float4)(f.x, f.y, f.z, 0.0f);
 }
+
+/* Small-range trigonometry (common/trig.h) and the cosine-hemisphere sampler that uses it
+ * (common/sampling.h): out[i] = (sin, cos) of angle[i] (|angle| <= pi/4), atan2_upper of the
+ * pair yx[i], and the direction for the sample pair u[i]. */
+#include "common/sampling.h"
+__kernel void num_trig(__global const float* angle, __global const float2* yx, __global const float2* u,
+                       __global float4* trig, __global float4* dir, uint n) {
+  uint i = (uint)get_global_id(0);
+  if (i >= n) return;
+  real s, c;
+  sincos_quarter(angle[i], &s, &c);
+  trig[i] = (float4)(s, c, atan2_upper(yx[i].x, yx[i].y), 0.0f);
+  V3 d = sample_cosine_hemisphere(u[i].x, u[i].y);
+  dir[i] = (float4)(d.x, d.y, d.z, 0.0f);
+}
