@@ -239,6 +239,7 @@ PackedSpmm pack_materials(const std::vector<const Material*>& mats, const PackOp
       d.num_hull = sd.num_hull;
       d.hull_cx = sd.hull_cx;
       d.hull_cy = sd.hull_cy;
+      d.hull_inner_r2 = sd.hull_inner_r2;
       d.grid_base = uint32_t(sh.grid_base);
       d.grid_n = sd.grid_n;
       d.grid_lo_x = sd.grid_lo_x;

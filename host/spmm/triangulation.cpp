@@ -188,6 +188,12 @@ SlotTables build_slot_tables(const Triangulation& T, uint32_t grid_n, uint32_t h
     double den = nx * (a.x - double(d.hull_cx)) + ny * (a.y - double(d.hull_cy));
     out.geom.push_back(make_float4(float(nx / den), float(ny / den), 0.f, 0.f));
   }
+  // The radius below which the kernel skips the loop over these edges (desc.h): from the float
+  // records it reads, with a margin for the rounding of its test.
+  double hmax2 = 0;
+  for (size_t k = d.hull_base; k < out.geom.size(); ++k)
+    hmax2 = std::max(hmax2, double(out.geom[k].x) * out.geom[k].x + double(out.geom[k].y) * out.geom[k].y);
+  d.hull_inner_r2 = hmax2 > 0 ? float((1.0 - 1e-5) / hmax2) : 0.f;
   // Compact grid over a square around the hull (1% margin).
   double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
   for (uint32_t v : T.hull) {

@@ -76,7 +76,11 @@ typedef struct DevSpmmDesc {
   float grid_inv_cell;        /* 1 / cell size */
   float hull_cx;              /* centre of the radial hull projection (x); y in hull_cy */
   float hull_cy;
-  float pad2, pad3, pad4;
+  /* Squared radius about the hull centre inside which every hull edge's gauge term is below 1
+   * (so the radial hull projection is the identity): (1 - 1e-5) / max_e |h_e|^2 of the stored
+   * edge records, the margin covering the float rounding of the test; 0 = no shortcut. */
+  float hull_inner_r2;
+  float pad3, pad4;
 } DevSpmmDesc;
 
 /* ---- table access: one body, two storage back ends ------------------------------------- */

@@ -15,6 +15,9 @@
  * No attenuation: the residual keeps its rim value up to grazing (documented in README.md). */
 #ifndef SPMMRT_SPMM_SLOTS_H
 #define SPMMRT_SPMM_SLOTS_H
+#ifndef SPMM_NO_HULL_SHORTCUT
+#define SPMM_NO_HULL_SHORTCUT 0
+#endif
 
 #include "../common/trig.h"
 #include "desc.h"
@@ -35,6 +38,12 @@ SPMM_FN V2 spmm_project(V3 d, uint projection) {
 SPMM_FN V2 spmm_clamp_to_hull(SPMM_TABLES_PARAM, const DevSpmmDesc* d, V2 p) {
   real cx = (real)d->hull_cx, cy = (real)d->hull_cy;
   real dx = p.x - cx, dy = p.y - cy;
+#if !SPMM_NO_HULL_SHORTCUT
+  /* Well inside the hull (e.g. theta < 74 deg for the Bonn slots: 93% of cosine-distributed
+   * directions), g < 1 for every edge: the loop over the hull edges (24 for the Bonn slots) is
+   * skipped, with the same result (cx + dx, cy + dy). */
+  if (dx * dx + dy * dy <= (real)d->hull_inner_r2) return v2(cx + dx, cy + dy);
+#endif
   real g = (real)0;
   for (uint e = 0; e < d->num_hull; ++e) {
     float4 h = SPMM_FETCH_GEOM(d->hull_base + e); /* (n_x, n_y) / (n.(v_e - c)) */

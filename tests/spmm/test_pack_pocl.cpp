@@ -332,3 +332,53 @@ TEST_F(SpmmDevice, DISABLED_Throughput) {
     }
   }
 }
+
+// The radial hull projection's shortcut (slots.h: the loop over the hull edges skipped within
+// desc.hull_inner_r2 of the centre) changes no result: the grid and hemicube lookups built with
+// and without it (-DSPMM_NO_HULL_SHORTCUT=1) give bit-identical ids and weights on the device,
+// on random directions and on a dense band around the shortcut's radius (theta 70-80 deg).
+TEST_F(SpmmDevice, SlotHullShortcutIsBitIdentical) {
+  Material a = oracle::make_material(2, 2, 1, 1, 1, {}, 54);
+  PackOptions o;
+  o.hemicube = true;
+  o.hemicube_exact = true;
+  PackedSpmm P = pack_materials({&a}, o);
+  ASSERT_GT(P.descs[0].hull_inner_r2, 0.f);
+  std::vector<float4> dirs;
+  for (const Query& q : make_queries(1, 1 << 15, 13)) dirs.push_back(q.wi);
+  for (int i = 0; i < (1 << 15); ++i) {
+    const double th = (70.0 + 10.0 * (i % 1024) / 1024.0) * M_PI / 180, ph = 2 * M_PI * (i / 1024) / 32.0 + 1e-3 * i;
+    dirs.push_back(make_float4(float(std::sin(th) * std::cos(ph)), float(std::sin(th) * std::sin(ph)),
+                               float(std::cos(th)), 0.f));
+  }
+  const size_t n = dirs.size();
+  Cl& c = cl_env();
+  cl::Buffer db(c.ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, n * sizeof(float4), dirs.data());
+  std::vector<float4> w[2][2];
+  std::vector<uint4> id[2][2];
+  for (int off = 0; off <= 1; ++off) {
+    cl::Program prog = build(std::string("-DSPMM_USE_IMAGES=0 -DSPMM_NO_HULL_SHORTCUT=") + (off ? "1" : "0"));
+    cl::Kernel k(prog, "spmm_slot_probe");
+    auto keep = bind_tables(k, P, false);
+    cl::Buffer wb(c.ctx, CL_MEM_WRITE_ONLY, n * sizeof(float4)), ib(c.ctx, CL_MEM_WRITE_ONLY, n * sizeof(uint4));
+    k.setArg(10, db);
+    k.setArg(11, cl_uint(n));
+    k.setArg(13, wb);
+    k.setArg(14, ib);
+    for (uint32_t mode = 0; mode < 2; ++mode) {
+      k.setArg(12, cl_uint(mode));
+      c.queue.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(n), cl::NullRange);
+      w[off][mode].resize(n);
+      id[off][mode].resize(n);
+      c.queue.enqueueReadBuffer(wb, CL_TRUE, 0, n * sizeof(float4), w[off][mode].data());
+      c.queue.enqueueReadBuffer(ib, CL_TRUE, 0, n * sizeof(uint4), id[off][mode].data());
+    }
+  }
+  for (uint32_t mode = 0; mode < 2; ++mode) {
+    size_t differ = 0;
+    for (size_t i = 0; i < n; ++i)
+      differ += std::memcmp(&w[0][mode][i], &w[1][mode][i], sizeof(float4)) != 0 ||
+                std::memcmp(&id[0][mode][i], &id[1][mode][i], sizeof(uint4)) != 0;
+    EXPECT_EQ(differ, 0u) << (mode ? "hemicube" : "grid");
+  }
+}

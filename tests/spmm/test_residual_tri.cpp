@@ -336,3 +336,63 @@ TEST(SlotWeights, HemicubeErrorAgainstExact) {
       }
     }
 }
+
+// The radius of the radial hull projection's shortcut (desc.hull_inner_r2, slots.h) is safe and
+// tight, for both projections of the Bonn slots: on and just inside the circle of that radius
+// every hull edge's gauge term, computed in float from the float records as the kernel does, is
+// below 1 (so skipping the loop changes nothing), while 0.1% beyond it along the nearest edge's
+// normal some term exceeds 1 (the radius is the inscribed circle's, not a smaller one).
+TEST(SlotWeights, HullShortcutRadiusIsConservativeAndTight) {
+  for (Projection proj : {Projection::Equidistant, Projection::Orthographic}) {
+    Triangulation T = triangulate_slots(oracle::bonn_slots_local(), proj);
+    SlotTables st = build_slot_tables(T, 18, 0);
+    const DevSpmmDesc& d = st.desc;
+    ASSERT_GT(d.hull_inner_r2, 0.f);
+    auto gauge_f = [&](float dx, float dy) {
+      float g = 0.f;
+      for (uint32_t e = 0; e < d.num_hull; ++e) {
+        const float4 h = st.geom[d.hull_base + e];
+        g = std::max(g, h.x * dx + h.y * dy);
+      }
+      return g;
+    };
+    const double r = std::sqrt(double(d.hull_inner_r2));
+    float worst = 0.f;
+    for (int i = 0; i < 100000; ++i) {
+      const double ph = 2 * M_PI * i / 100000.0;
+      for (double f : {1.0, 1.0 - 1e-7, 0.999}) {
+        const float dx = float(f * r * std::cos(ph)), dy = float(f * r * std::sin(ph));
+        if (dx * dx + dy * dy > d.hull_inner_r2) continue;  // the kernel's own test rejects it
+        worst = std::max(worst, gauge_f(dx, dy));
+      }
+    }
+    EXPECT_LT(worst, 1.f) << "a point the shortcut accepts must be strictly inside every edge";
+    // Tightness: the edge whose line is nearest the centre.
+    uint32_t best = 0;
+    double hmax = 0;
+    for (uint32_t e = 0; e < d.num_hull; ++e) {
+      const float4 h = st.geom[d.hull_base + e];
+      const double hn = std::hypot(double(h.x), double(h.y));
+      if (hn > hmax) hmax = hn, best = e;
+    }
+    const float4 h = st.geom[d.hull_base + best];
+    const double s = 1.001 * r / hmax;
+    EXPECT_GT(gauge_f(float(h.x * s), float(h.y * s)), 1.f);
+    // Share of cosine-distributed directions (AO rays, diffuse light) that take the shortcut.
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> U(0, 1);
+    int inside = 0;
+    const int m = 100000;
+    for (int i = 0; i < m; ++i) {
+      const double z = std::sqrt(U(rng)), ph = 2 * M_PI * U(rng), sn = std::sqrt(1 - z * z);
+      const V2 p = spmm_project(v3(sn * std::cos(ph), sn * std::sin(ph), z), d.projection);
+      const double dx = p.x - d.hull_cx, dy = p.y - d.hull_cy;
+      inside += dx * dx + dy * dy <= d.hull_inner_r2;
+    }
+    std::printf("[ measured ] %s: hull shortcut radius %.4f (worst gauge inside %.7f); %.1f%% of cosine-distributed "
+                "directions take it\n",
+                proj == Projection::Orthographic ? "orthographic" : "equidistant", r, double(worst),
+                100.0 * inside / m);
+    EXPECT_GT(inside, m * 80 / 100);
+  }
+}
