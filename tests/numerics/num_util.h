@@ -87,6 +87,13 @@ std::vector<T> download(const cl::Buffer& b, size_t n) {
   return out;
 }
 
+// Sets the kernel's arguments 0, 1, ... in order.
+template <class... A>
+void set_args(cl::Kernel& k, const A&... a) {
+  cl_uint i = 0;
+  (k.setArg(i++, a), ...);
+}
+
 // Quantile by nth_element (q in [0, 1]); 0 for an empty set.
 inline double quantile(std::vector<double> v, double q) {
   if (v.empty()) return 0;

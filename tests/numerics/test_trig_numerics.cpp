@@ -46,12 +46,7 @@ DeviceOut run_device(const std::vector<float>& angle, const std::vector<cl_float
   cl::Buffer ba = upload(angle), by = upload(yx), bu = upload(u);
   cl::Buffer bt(c.ctx, CL_MEM_WRITE_ONLY, sizeof(cl_float4) * n), bd(c.ctx, CL_MEM_WRITE_ONLY, sizeof(cl_float4) * n);
   cl::Kernel k(c.prog, "num_trig");
-  k.setArg(0, ba);
-  k.setArg(1, by);
-  k.setArg(2, bu);
-  k.setArg(3, bt);
-  k.setArg(4, bd);
-  k.setArg(5, cl_uint(n));
+  set_args(k, ba, by, bu, bt, bd, cl_uint(n));
   c.q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(n));
   return {download<cl_float4>(bt, n), download<cl_float4>(bd, n)};
 }
