@@ -10,9 +10,9 @@
  *
  * Float builds (the device, the host float reference): Cephes' sinf / cosf minimax polynomials
  * for |x| <= pi/4 (S. L. Moshier): at most 0.7 ulp (sin) and 1.2 ulp (cos) from fp64
- * std::sin / std::cos on PoCL (tests/numerics/test_trig_numerics.cpp, bound 2 ulp). Double builds call the library, so the fp64
- * reference of the kernel bodies stays exact. The branch on sizeof(real) is a compile-time
- * constant in both languages.
+ * std::sin / std::cos on PoCL (tests/numerics/test_trig_numerics.cpp, bound 2 ulp). Double
+ * builds call the library, so the fp64 reference of the kernel bodies stays exact. The branch
+ * on sizeof(real) is a compile-time constant in both languages.
  *
  * atan2_upper: atan2(y, x) for y >= 0 (a polar angle from a non-negative sine). PoCL's atan2 is
  * an out-of-line call (_cl_atan2, 2.2% of all samples of a render of the built-in SPMM scene,
