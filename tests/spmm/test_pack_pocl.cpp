@@ -224,6 +224,31 @@ double time_kernel(cl::Kernel& k, size_t n, int reps) {
   c.queue.finish();
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / reps;
 }
+
+// spmm_slot_probe (mode 0 grid, 1 hemicube) of `prog` over `dirs` with P's tables.
+struct SlotOut {
+  std::vector<float4> w;
+  std::vector<uint4> id;
+};
+SlotOut run_slot_probe(const cl::Program& prog, const PackedSpmm& P, bool images, const std::vector<float4>& dirs,
+                       uint32_t mode) {
+  Cl& c = cl_env();
+  const size_t n = dirs.size();
+  cl::Kernel k(prog, "spmm_slot_probe");
+  auto keep = bind_tables(k, P, images);
+  cl::Buffer db(c.ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, n * sizeof(float4), const_cast<float4*>(dirs.data()));
+  cl::Buffer wb(c.ctx, CL_MEM_WRITE_ONLY, n * sizeof(float4)), ib(c.ctx, CL_MEM_WRITE_ONLY, n * sizeof(uint4));
+  k.setArg(10, db);
+  k.setArg(11, cl_uint(n));
+  k.setArg(12, cl_uint(mode));
+  k.setArg(13, wb);
+  k.setArg(14, ib);
+  c.queue.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(n), cl::NullRange);
+  SlotOut o{std::vector<float4>(n), std::vector<uint4>(n)};
+  c.queue.enqueueReadBuffer(wb, CL_TRUE, 0, n * sizeof(float4), o.w.data());
+  c.queue.enqueueReadBuffer(ib, CL_TRUE, 0, n * sizeof(uint4), o.id.data());
+  return o;
+}
 }  // namespace
 
 // Slot weights on the device (grid and hemicube) vs the host double lookup over the same tables.
@@ -241,23 +266,11 @@ TEST_F(SpmmDevice, SlotWeightsGridAndHemicube) {
     oo.images = images;
     PackedSpmm PP = pack_materials({&a}, oo);
     cl::Program prog = build(std::string("-DSPMM_USE_IMAGES=") + (images ? "1" : "0"));
-    cl::Kernel k(prog, "spmm_slot_probe");
-    auto keep = bind_tables(k, PP, images);
-    Cl& c = cl_env();
-    cl::Buffer db(c.ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, n * sizeof(float4), dirs.data());
-    cl::Buffer wb(c.ctx, CL_MEM_WRITE_ONLY, n * sizeof(float4)), ib(c.ctx, CL_MEM_WRITE_ONLY, n * sizeof(uint4));
-    k.setArg(10, db);
-    k.setArg(11, cl_uint(n));
-    k.setArg(13, wb);
-    k.setArg(14, ib);
     SpmmTables tab = host_tables(P);
     for (uint32_t mode = 0; mode < 2; ++mode) {
-      k.setArg(12, cl_uint(mode));
-      c.queue.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(n), cl::NullRange);
-      std::vector<float4> w(n);
-      std::vector<uint4> id(n);
-      c.queue.enqueueReadBuffer(wb, CL_TRUE, 0, n * sizeof(float4), w.data());
-      c.queue.enqueueReadBuffer(ib, CL_TRUE, 0, n * sizeof(uint4), id.data());
+      const SlotOut out = run_slot_probe(prog, PP, images, dirs, mode);
+      const std::vector<float4>& w = out.w;
+      const std::vector<uint4>& id = out.id;
       size_t bad = 0;
       double worst = 0;
       for (size_t i = 0; i < n; ++i) {
@@ -352,26 +365,14 @@ TEST_F(SpmmDevice, SlotHullShortcutIsBitIdentical) {
                                float(std::cos(th)), 0.f));
   }
   const size_t n = dirs.size();
-  Cl& c = cl_env();
-  cl::Buffer db(c.ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, n * sizeof(float4), dirs.data());
   std::vector<float4> w[2][2];
   std::vector<uint4> id[2][2];
   for (int off = 0; off <= 1; ++off) {
     cl::Program prog = build(std::string("-DSPMM_USE_IMAGES=0 -DSPMM_NO_HULL_SHORTCUT=") + (off ? "1" : "0"));
-    cl::Kernel k(prog, "spmm_slot_probe");
-    auto keep = bind_tables(k, P, false);
-    cl::Buffer wb(c.ctx, CL_MEM_WRITE_ONLY, n * sizeof(float4)), ib(c.ctx, CL_MEM_WRITE_ONLY, n * sizeof(uint4));
-    k.setArg(10, db);
-    k.setArg(11, cl_uint(n));
-    k.setArg(13, wb);
-    k.setArg(14, ib);
     for (uint32_t mode = 0; mode < 2; ++mode) {
-      k.setArg(12, cl_uint(mode));
-      c.queue.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(n), cl::NullRange);
-      w[off][mode].resize(n);
-      id[off][mode].resize(n);
-      c.queue.enqueueReadBuffer(wb, CL_TRUE, 0, n * sizeof(float4), w[off][mode].data());
-      c.queue.enqueueReadBuffer(ib, CL_TRUE, 0, n * sizeof(uint4), id[off][mode].data());
+      SlotOut o = run_slot_probe(prog, P, false, dirs, mode);
+      w[off][mode] = std::move(o.w);
+      id[off][mode] = std::move(o.id);
     }
   }
   for (uint32_t mode = 0; mode < 2; ++mode) {
