@@ -281,9 +281,20 @@ SPMM_FN Ray8Pre ray8_pre(Ray r) {
   p.ox = (float)r.o.x;
   p.oy = (float)r.o.y;
   p.oz = (float)r.o.z;
+#ifdef SPMM_DEVICE
+  /* One vector division, as in ray_shear_make: the same correctly rounded quotients as three
+   * scalar ones. Together the two took a ray's set-up from six divisions to two; primary rays
+   * 1-6% and shadow rays 0-6% faster, AO and diffuse 0-2% (session 17, same-process A/B,
+   * docs/PERFORMANCE.md). */
+  const float4 inv = 1.0f / (float4)((float)r.d.x, (float)r.d.y, (float)r.d.z, 1.0f);
+  p.ix = inv.x;
+  p.iy = inv.y;
+  p.iz = inv.z;
+#else
   p.ix = 1.0f / (float)r.d.x;
   p.iy = 1.0f / (float)r.d.y;
   p.iz = 1.0f / (float)r.d.z;
+#endif
   /* Ize's scale folded into the reciprocal once per ray: (b - o) * (inv * s) has as many
    * roundings as ((b - o) * inv) * s, so the same bound, and saves three products per node.
    * (A product of two floats is exact in double, so this is a float product in every build.) */

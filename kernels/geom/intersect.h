@@ -58,9 +58,18 @@ SPMM_FN RayShear ray_shear_make(V3 d) {
   s.kx = kx;
   s.ky = ky;
   s.kz = kz;
+#ifdef SPMM_DEVICE
+  /* The three quotients as one vector division: each lane correctly rounded, so the same
+   * values as three scalar divisions, in one divider instruction instead of three. */
+  const float4 q = (float4)((float)v3_comp(d, kx), (float)v3_comp(d, ky), 1.0f, 0.0f) / (float)dz;
+  s.Sx = (real)q.x;
+  s.Sy = (real)q.y;
+  s.Sz = (real)q.z;
+#else
   s.Sx = v3_comp(d, kx) / dz;
   s.Sy = v3_comp(d, ky) / dz;
   s.Sz = (real)1 / dz;
+#endif
   return s;
 }
 
