@@ -17,9 +17,12 @@
 #include <Eigen/Dense>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <numeric>
+#include <thread>
 
 #include "brdf/brdf.h"
 #include "scene/scene.h"
@@ -36,6 +39,32 @@ constexpr double kMaxTiltDeg = 75.0;        // basis normals are kept at most th
 constexpr double kInterreflection = 0.5;    // k_ir of synth.h
 
 using RGB = std::array<float, 3>;
+
+// Runs task(order[i]) for every i on up to two threads (the machine's cores, at most the number
+// of tasks), handing out the tasks in the given order. Each task writes only its own outputs, so
+// the results are the same as a serial loop, bit for bit, whatever the number of threads. The
+// first exception a task throws is rethrown here once all threads have stopped.
+template <class Task>
+void run_tasks(const std::vector<size_t>& order, const Task& task) {
+  const size_t nthreads = std::min<size_t>({order.size(), 2, std::max(1u, std::thread::hardware_concurrency())});
+  std::atomic<size_t> next{0};
+  std::exception_ptr error;
+  std::atomic<bool> failed{false};
+  auto work = [&] {
+    for (size_t i; !failed.load() && (i = next.fetch_add(1)) < order.size();) {
+      try {
+        task(order[i]);
+      } catch (...) {
+        if (!failed.exchange(true)) error = std::current_exception();
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (size_t t = 1; t < nthreads; ++t) pool.emplace_back(work);
+  work();
+  for (std::thread& th : pool) th.join();
+  if (error) std::rethrow_exception(error);
+}
 
 // ---- hashing and periodic noise ---------------------------------------------------------
 
@@ -821,11 +850,15 @@ Material synth_preset(const std::string& name, const SynthOptions& opt) {
   }
 
   // 5. Visibility of every texel along every slot direction.
+  // Rows of texels are independent: two threads (run_tasks), the same values as one.
   std::vector<double> vis(T * S);
-  for (int y = 0; y < res; ++y)
+  std::vector<size_t> rows(static_cast<size_t>(res));
+  std::iota(rows.begin(), rows.end(), size_t(0));
+  run_tasks(rows, [&](size_t y) {
     for (int x = 0; x < res; ++x)
       for (size_t s = 0; s < S; ++s)
-        vis[(size_t(y) * res + x) * S + s] = visibility(g, x, y, m.slots[s], int(opt.supersample));
+        vis[(y * size_t(res) + size_t(x)) * S + s] = visibility(g, x, int(y), m.slots[s], int(opt.supersample));
+  });
 
   // 6. Residual per cluster. rho_j over slot pairs from the stored (float) parameters, so the
   // basis sum is exactly the one the renderer evaluates.
@@ -833,7 +866,14 @@ Material synth_preset(const std::string& name, const SynthOptions& opt) {
   m.pca_coef.assign(T * opt.npca, 0.0f);
   double total_var = 0, total_energy = 0;
   std::vector<double> captured(opt.npca, 0.0);
-  for (size_t c = 0; c < C; ++c) {
+  // Clusters are independent: each task fits one and writes only its own PcaResult; the
+  // largest go first so that two threads finish together. The sums below run in cluster order.
+  std::vector<PcaResult> fits(C);
+  std::vector<size_t> by_size(C);
+  std::iota(by_size.begin(), by_size.end(), size_t(0));
+  std::stable_sort(by_size.begin(), by_size.end(),
+                   [&](size_t a, size_t b) { return members[a].size() > members[b].size(); });
+  run_tasks(by_size, [&](size_t c) {
     const auto& dict = m.clusters[c].dictionary;
     std::vector<std::vector<double>> rho(dict.size(), std::vector<double>(SS));
     std::vector<char> diffuse(dict.size());
@@ -878,8 +918,11 @@ Material synth_preset(const std::string& name, const SynthOptions& opt) {
           }
       }
     };
-    const PcaResult pr = pca_rows(mem.size(), D, row, opt.npca, opt.pca_sample_texels,
-                                  uint64_t(opt.seed) * 1000003u + c);
+    fits[c] = pca_rows(mem.size(), D, row, opt.npca, opt.pca_sample_texels, uint64_t(opt.seed) * 1000003u + c);
+  });
+  for (size_t c = 0; c < C; ++c) {
+    const auto& mem = members[c];
+    const PcaResult& pr = fits[c];
     Cluster& cl = m.clusters[c];
     cl.residual_mean = pr.mean;
     cl.residual_basis = pr.basis;
