@@ -59,6 +59,8 @@ struct Box {
 typedef float v4 __attribute__((vector_size(16)));
 typedef int i4 __attribute__((vector_size(16)));
 inline v4 vmin(v4 a, v4 b) { return a < b ? a : b; }
+// Whether a <= b in x, y and z.
+inline bool all_le(v4 a, v4 b) { return a[0] <= b[0] && a[1] <= b[1] && a[2] <= b[2]; }
 inline v4 vmax(v4 a, v4 b) { return a > b ? a : b; }
 inline v4 vsplat(float x) { return v4{x, x, x, x}; }
 const v4 kPosInf = vsplat(std::numeric_limits<float>::infinity());
@@ -122,6 +124,10 @@ using NodePool = std::vector<BNode, UninitAllocator<BNode>>;
 // Below this depth the SAH split is used; beyond it object-median splits bound the depth
 // (<= kMedianDepth + log2(N) levels), so the 64-entry traversal stack cannot overflow.
 constexpr int kMedianDepth = 30;
+// References of at least this fraction of the root box's half area, at most kBigRefsMax of
+// them, are binned by every sampled node they may belong to (Builder::big).
+constexpr float kBigRefArea = 1.f / 4096.f;
+constexpr size_t kBigRefsMax = 4096;
 constexpr size_t kParallelMin = 4096;       // subtrees at least this large may be another thread's task
                                             // (or N / 8 in meshes under 32k triangles)
 constexpr size_t kParallelTreeMin = 4096;   // smaller meshes: the binary tree on one thread
@@ -280,6 +286,7 @@ struct Builder {
   Refs& refs;
   int max_leaf;
   uint32_t bin_sample = 0;  // BvhBuildOptions::bin_sample
+  std::vector<Ref> big;     // the mesh's large references, when nodes are sampled (build)
   // The SAH's intersection cost is paid per block of 2^block_shift triangles (Wide8: the
   // four-wide leaf test, as Embree's sahBlockSize; BVH2: one triangle at a time).
   uint32_t block_shift = 0;
@@ -462,6 +469,12 @@ struct Builder {
       struct Bin { v4 lo, hi; };
       Bin bin[2][3][kMaxBins];
       uint32_t cnt[2][3][kMaxBins];
+      // Nodes of at least 16 x bin_sample references bin every stride-th one (about bin_sample
+      // of them), each counted as stride references: binning these nodes reads the references
+      // from memory, and the split of a large node is well estimated from a regular sample (the
+      // partition below is exact).
+      const Ref* r = refs.data() + start;
+      const uint32_t stride = bin_sample > 0 && count >= 16 * bin_sample ? count / bin_sample : 1;
       for (int s = 0; s < sets; ++s)
         for (int a = 0; a < 3; ++a)
           for (int b = 0; b < nb; ++b) {
@@ -469,29 +482,36 @@ struct Builder {
             bin[s][a][b].hi = kNegInf;
             cnt[s][a][b] = 0;
           }
-      auto add = [&](int s, const Ref& q) {
+      auto add = [&](int s, const Ref& q, uint32_t weight) {
         i4 b = map.bins(q.c2());
         const v4 hi = q.hi();
         for (int a = 0; a < 3; ++a) {
           Bin& x = bin[s][a][b[a]];
           x.lo = vmin(x.lo, q.lo);
           x.hi = vmax(x.hi, hi);
-          cnt[s][a][b[a]]++;
+          cnt[s][a][b[a]] += weight;
         }
       };
-      // Nodes of at least 16 x bin_sample references bin every stride-th one (about bin_sample
-      // of them): binning these nodes reads the references from memory, and the split of a
-      // large node is well estimated from a regular sample (the counts are scaled alike on
-      // both sides; the partition below is exact).
-      const Ref* r = refs.data() + start;
-      const uint32_t stride = bin_sample > 0 && count >= 16 * bin_sample ? count / bin_sample : 1;
       uint32_t i = 0, binned = 0;
       if (sets == 2)
-        for (; i + stride < count; i += 2 * stride, binned += 2) {
-          add(0, r[i]);
-          add(1, r[i + stride]);
+        for (; i + stride < count; i += 2 * stride, binned += 2 * stride) {
+          add(0, r[i], stride);
+          add(1, r[i + stride], stride);
         }
-      for (; i < count; i += stride, ++binned) add(0, r[i]);
+      for (; i < count; i += stride, binned += stride) add(0, r[i], stride);
+      // A sample misses the few large triangles that can shape a node: the walls of a room
+      // around a million small ones, whose top splits were then chosen as if the walls were not
+      // there (the bunny grid's tree: +16% SAH against Embree's). So a sampled node also bins
+      // the mesh's large references (`big`, once each) whose centroids lie in its centroid box:
+      // a superset of those it holds, since the partitions split centroids by monotone bin
+      // indices, so a centroid outside the node's region is outside its centroid box.
+      if (stride > 1)
+        for (const Ref& q : big) {
+          const v4 c = q.c2();
+          if (!all_le(cbox.lo, c) || !all_le(c, cbox.hi)) continue;
+          add(0, q, 1);
+          ++binned;
+        }
       if (sets == 2)
         for (int a = 0; a < 3; ++a)
           for (int b = 0; b < nb; ++b) {
@@ -966,6 +986,41 @@ struct Flattener {
 
 }  // namespace
 
+namespace {
+
+// The references of at least kBigRefArea of the root box's half area (Builder::big), in
+// reference order: two halves scanned on two threads. Empty when there are more than
+// kBigRefsMax, as many as a sample represents.
+std::vector<Ref> big_refs(const Refs& refs, const VBox& root_box, int threads) {
+  const float min_area = kBigRefArea * root_box.half_area();
+  const int parts = threads > 1 ? 2 : 1;
+  std::vector<Ref> found[2];
+  auto scan = [&](int part) {
+    const size_t begin = refs.size() * size_t(part) / size_t(parts), end = refs.size() * size_t(part + 1) / size_t(parts);
+    for (size_t i = begin; i < end; ++i) {
+      VBox rb;
+      rb.grow(refs[i].lo, refs[i].hi());
+      if (rb.half_area() < min_area) continue;
+      if (found[part].size() == kBigRefsMax) {  // too many: stop, and none are kept
+        found[part].resize(kBigRefsMax + 1);
+        return;
+      }
+      found[part].push_back(refs[i]);
+    }
+  };
+  {
+    ThreadGroup helpers;
+    if (parts == 2) helpers.run([&] { scan(1); });
+    scan(0);
+    helpers.join();
+  }
+  if (found[0].size() + found[1].size() > kBigRefsMax) return {};
+  found[0].insert(found[0].end(), found[1].begin(), found[1].end());
+  return found[0];
+}
+
+}  // namespace
+
 BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm::uvec3>& triangles,
                   const BvhBuildOptions& opts) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -1042,6 +1097,7 @@ BvhData build_bvh(const std::vector<glm::vec3>& positions, const std::vector<glm
     const int threads = refs.size() >= kParallelMeshMin ? max_threads : 1;
     Builder b(refs, opts.max_leaf, uint32_t(__builtin_ctz(unsigned(sah_block))), opts.bins, tree_threads);
     b.bin_sample = uint32_t(opts.bin_sample);
+    if (b.bin_sample > 0 && refs.size() >= 16 * size_t(b.bin_sample)) b.big = big_refs(refs, root_box, threads);
     out.phases.refs_ms = since_start();
     const BNode* root = &b.pool[b.run(root_box, root_cbox)];
     out.phases.tree_ms = since_start() - out.phases.refs_ms;

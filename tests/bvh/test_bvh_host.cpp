@@ -841,6 +841,34 @@ TEST(BvhSah, BinnedWithinFivePercentOfFullSweep) {
   }
 }
 
+// Sampled binning against binning every reference, on a room of 12 large triangles (six
+// axis-aligned walls) around 12 x 12 small spheres on its floor, the kind of scene of the
+// benchmarks' bunny grid: a regular sample of the large nodes hardly ever holds a wall, and the
+// walls shape the top splits. Before the builder also binned the large references
+// (Builder::big), the sampled tree cost 1.68x the fully binned one here (the bunny grid:
+// 1.16x Embree's).
+TEST(BvhSah, SampledBinningKeepsTheLargeTriangles) {
+  Mesh room;
+  for (int axis = 0; axis < 3; ++axis)
+    for (const float side : {-10.f, 10.f}) {
+      Mesh wall = make_grid(1, 20.f, glm::vec3(-10.f, -10.f, side));  // z = side
+      for (glm::vec3& p : wall.pos) p = axis == 2 ? p : (axis == 0 ? glm::vec3(p.z, p.x, p.y) : glm::vec3(p.y, p.z, p.x));
+      append(room, wall);
+    }
+  for (int i = 0; i < 12; ++i)
+    for (int j = 0; j < 12; ++j)
+      append(room, make_uv_sphere(10, 5, 0.3f, glm::vec3(1.2f * float(i) - 6.6f, 1.2f * float(j) - 6.6f, -9.7f)));
+  double sah[2];
+  for (const int k : {0, 1}) {
+    BvhBuildOptions w;
+    w.layout = spmmrt::BvhLayout::Wide8;
+    w.bin_sample = k == 0 ? 0 : 32;  // 32: nodes of >= 512 references bin about 32 of them
+    sah[k] = build_bvh(room.pos, room.tri, w).binary_sah;
+  }
+  std::printf("%zu triangles: binary SAH %.4f binning all, %.4f sampled\n", room.tri.size(), sah[0], sah[1]);
+  EXPECT_LE(sah[1], 1.03 * sah[0]);
+}
+
 // The SAH of blocks (sah_block): four small triangles at the corners of a large cube. Tested one
 // at a time (blocks of 1) the split into single-triangle leaves is far cheaper than one leaf
 // (1 + 4 x tiny against 4); tested as one block of four, the leaf costs 1 and no split can cost
