@@ -984,10 +984,6 @@ struct Flattener {
   }
 };
 
-}  // namespace
-
-namespace {
-
 // The references of at least kBigRefArea of the root box's half area (Builder::big), in
 // reference order: two halves scanned on two threads. Empty when there are more than
 // kBigRefsMax, as many as a sample represents.

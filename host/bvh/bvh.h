@@ -40,7 +40,8 @@ struct BvhBuildOptions {
   // Nodes of at least 16 x bin_sample triangles choose their split from every
   // (count / bin_sample)-th triangle (0 = bin all), plus the mesh's few large triangles (at
   // least 1/4096 of the root box's half area, at most 4096 of them), which a sample would miss:
-  // about 10% of the build time of a 1M-triangle mesh for +0.04% SAH (docs/PERFORMANCE.md).
+  // about 10% of the build time of a 1M-triangle mesh, with trees within 0.5% of Embree's SAH
+  // on the benchmark scenes (docs/PERFORMANCE.md).
   // Smaller nodes always bin all.
   int bin_sample = 4096;
   // 0 = std::thread::hardware_concurrency(). Meshes under 4096 triangles use one thread, under
