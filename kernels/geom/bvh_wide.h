@@ -284,7 +284,7 @@ SPMM_FN Ray8Pre ray8_pre(Ray r) {
 #ifdef SPMM_DEVICE
   /* One vector division, as in ray_shear_make: the same correctly rounded quotients as three
    * scalar ones. Together the two took a ray's set-up from six divisions to two; primary rays
-   * 1-6% and shadow rays 0-6% faster, AO and diffuse 0-2% (session 17, same-process A/B,
+   * 1-5% and shadow rays 0-7% faster, AO and diffuse 0-2% (session 17, same-process A/B,
    * docs/PERFORMANCE.md). */
   const float4 inv = 1.0f / (float4)((float)r.d.x, (float)r.d.y, (float)r.d.z, 1.0f);
   p.ix = inv.x;
